@@ -1,0 +1,20 @@
+"""Exceptions of the core."""
+
+
+class PlannerError(Exception):
+    """Base class of every error the core raises."""
+
+
+class ConfigError(PlannerError, ValueError):
+    """A configuration value (arm model, scenario, c_k(t) file) is missing or invalid."""
+
+    def __init__(self, field: str, problem: str, *, source: str | None = None) -> None:
+        self.field = field
+        self.problem = problem
+        self.source = source
+        where = f'{source}: ' if source else ''
+        super().__init__(f'{where}{field}: {problem}')
+
+
+class SingularityError(PlannerError):
+    """The (reduced) Jacobian lost rank, so the end-effector task cannot be followed."""
