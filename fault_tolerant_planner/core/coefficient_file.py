@@ -1,0 +1,127 @@
+"""The c_k(t) file: a fitted coefficient function and what it was made for (YAML).
+
+The file records the arm and path fingerprints and the locked joint; loading it for another
+arm, path or joint is refused with the field named. Units: t in s, c in rad^2/(m^3 s), jumps
+in rad/s; coefficients a_0..a_s are ascending powers of t (eq. 31).
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from fault_tolerant_planner.core.config_fields import (
+    as_float, load_yaml_mapping, require)
+from fault_tolerant_planner.core.errors import ConfigError
+from fault_tolerant_planner.core.fitting import CoefficientFunction, Fit
+from fault_tolerant_planner.core.sampling import SampleSet
+from fault_tolerant_planner.core.scenario import Scenario
+
+FORMAT = 'fault_tolerant_planner/coefficient_function'
+VERSION = 1
+UNITS = {'time': 's', 'c': 'rad^2/(m^3 s)', 'jump': 'rad/s'}
+
+
+@dataclass(frozen=True)
+class CoefficientFile:
+    """A loaded c_k(t) file.
+
+    :ivar function: the coefficient function.
+    :ivar locked_joint: the joint it was made for.
+    :ivar method: how it was made (``paper``: samples then fit).
+    :ivar data: the whole parsed file.
+    """
+
+    function: CoefficientFunction
+    locked_joint: str
+    method: str
+    data: dict
+
+
+def coefficient_file_data(scenario: Scenario, samples: SampleSet, fit: Fit, *,
+                          method: str = 'paper', verification: dict | None = None) -> dict:
+    """The mapping written to a c_k(t) file."""
+    data = {
+        'format': FORMAT, 'version': VERSION, 'units': dict(UNITS), 'method': method,
+        'arm': {'name': scenario.arm.name, 'fingerprint': scenario.arm.fingerprint()},
+        'path': {'scenario': scenario.name, 'fingerprint': scenario.path_fingerprint(),
+                 'duration': scenario.duration, 'blend_time': scenario.blend_time,
+                 'control_interval': scenario.control_interval},
+        'locked_joint': scenario.lock_joint,
+        'polynomial': {'order': fit.order,
+                       'coefficients': [float(a) for a in fit.function.coefficients],
+                       'segments': [float(t) for t in fit.function.segments]},
+        'fit': {'e': fit.e, 'relative_e': fit.relative_e,
+                'threshold': scenario.sampling.fit_threshold,
+                'meets_threshold': bool(fit.meets_threshold)},
+        'samples': {
+            'times': samples.times.tolist(), 'c': samples.c.tolist(),
+            'jump_norm': samples.jump_norm.tolist(),
+            'jump_norm_uncompensated': samples.jump_norm_uncompensated.tolist(),
+            'feasible_min': samples.feasible_interval[:, 0].tolist(),
+            'feasible_max': samples.feasible_interval[:, 1].tolist(),
+            'used_in_fit': fit.used.tolist()},
+    }
+    if verification is not None:
+        data['verification'] = verification
+    return data
+
+
+def write_coefficient_file(path: str | Path, data: dict) -> None:
+    """Write ``data`` (from :func:`coefficient_file_data`) as YAML."""
+    Path(path).write_text(yaml.safe_dump(data, sort_keys=False), encoding='utf-8')
+
+
+def load_coefficient_file(path: str | Path, *, scenario: Scenario | None = None,
+                          locked_joint: str | None = None) -> CoefficientFile:
+    """Load and check a c_k(t) file.
+
+    :param scenario: if given, the file must have been made for its arm and path.
+    :param locked_joint: if given, the file must have been made for this joint.
+    :raises ConfigError: naming the field that is missing, malformed or does not match.
+    """
+    source = str(path)
+    data = load_yaml_mapping(path)
+    if data.get('format') != FORMAT:
+        raise ConfigError('format', f'expected {FORMAT!r}, got {data.get("format")!r}',
+                          source=source)
+    if data.get('version') != VERSION:
+        raise ConfigError('version', f'expected {VERSION}, got {data.get("version")!r}',
+                          source=source)
+    if data.get('units') != UNITS:
+        raise ConfigError('units', f'expected {UNITS}, got {data.get("units")!r}',
+                          source=source)
+    poly = require(data, 'polynomial', source=source)
+    coefficients = require(poly, 'coefficients', 'polynomial.', source)
+    if not isinstance(coefficients, list) or not coefficients:
+        raise ConfigError('polynomial.coefficients', 'must be a non-empty list',
+                          source=source)
+    coefficients = np.array([as_float(a, f'polynomial.coefficients[{i}]', source=source)
+                             for i, a in enumerate(coefficients)])
+    segments = require(poly, 'segments', 'polynomial.', source)
+    if not isinstance(segments, list) or len(segments) != 2:
+        raise ConfigError('polynomial.segments', 'must be [t_s1, t_s2] in s', source=source)
+    t_s1, t_s2 = (as_float(t, f'polynomial.segments[{i}]', source=source, minimum=0.0)
+                  for i, t in enumerate(segments))
+    if t_s2 < t_s1:
+        raise ConfigError('polynomial.segments', 't_s2 must not be before t_s1', source=source)
+    joint = require(data, 'locked_joint', source=source)
+    if scenario is not None:
+        arm = require(data, 'arm', source=source)
+        if not isinstance(arm, dict) or arm.get('fingerprint') != scenario.arm.fingerprint():
+            raise ConfigError('arm.fingerprint', 'the file was made for another arm model',
+                              source=source)
+        file_path = require(data, 'path', source=source)
+        if (not isinstance(file_path, dict)
+                or file_path.get('fingerprint') != scenario.path_fingerprint()):
+            raise ConfigError('path.fingerprint', 'the file was made for another path '
+                              '(start, target or timing differ)', source=source)
+        if joint not in scenario.arm.joint_names:
+            raise ConfigError('locked_joint', f'unknown joint {joint!r}', source=source)
+    if locked_joint is not None and joint != locked_joint:
+        raise ConfigError('locked_joint', f'the file was made for {joint!r}, not '
+                          f'{locked_joint!r}', source=source)
+    return CoefficientFile(
+        function=CoefficientFunction(coefficients=coefficients, segments=(t_s1, t_s2)),
+        locked_joint=str(joint), method=str(data.get('method', 'paper')), data=data)

@@ -1,0 +1,170 @@
+"""ftplanner: offline planning, reproduction of the paper, and single runs.
+
+Subcommands: ``precompute`` (sample and fit c_k(t), write the file the planner node loads),
+``reproduce`` (the paper's Sections 4.2-4.4 side by side with its values) and ``simulate``
+(one run as CSV). Units: s, rad, rad/s, m; c in rad^2/(m^3 s).
+"""
+
+import argparse
+import csv
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from fault_tolerant_planner.core.coefficient_file import (
+    coefficient_file_data, load_coefficient_file, write_coefficient_file)
+from fault_tolerant_planner.core.errors import PlannerError
+from fault_tolerant_planner.core.scenario import load_scenario
+from fault_tolerant_planner.core.trajectory import simulate
+from fault_tolerant_planner.paths import config_file
+
+EXIT_USAGE = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    """Argument parser whose errors are one line and exit code 2."""
+
+    def error(self, message: str) -> None:
+        """Print a one-line error and exit with code 2."""
+        sys.stderr.write(f'{self.prog}: error: {message}\n')
+        raise SystemExit(EXIT_USAGE)
+
+
+def _progress_bar(stage: str, fraction: float) -> None:
+    width = 30
+    filled = int(round(width * fraction))
+    sys.stderr.write(f'\r[{"#" * filled}{"." * (width - filled)}] {fraction:4.0%} {stage:<24}')
+    if fraction >= 1.0:
+        sys.stderr.write('\n')
+    sys.stderr.flush()
+
+
+def run_precompute(args: argparse.Namespace) -> int:
+    """Sample, fit and verify c_k(t); write the c_k(t) file."""
+    from fault_tolerant_planner.tools.pipeline import unknown_lock
+    scenario = load_scenario(config_file(args.scenario))
+    if args.joint is not None:
+        scenario.arm.joint_index(args.joint)
+        from dataclasses import replace
+        scenario = replace(scenario, lock_joint=args.joint)
+    unknown = unknown_lock(scenario, progress=_progress_bar if not args.quiet else
+                           (lambda stage, fraction: None))
+    before, after = unknown.sweep_before, unknown.sweep_after
+    verification = {'avg_jump_before': before.average_jump,
+                    'avg_jump_after': after.average_jump,
+                    'reduction': 1.0 - after.average_jump / before.average_jump,
+                    'max_jump_after': float(after.jump_norm.max())}
+    data = coefficient_file_data(scenario, unknown.samples, unknown.fit,
+                                 verification=verification)
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    write_coefficient_file(args.out, data)
+    print(f'c_k(t) for {scenario.lock_joint} written to {args.out}: order '
+          f'{unknown.fit.order}, segments {unknown.fit.function.segments[0]:.2f}-'
+          f'{unknown.fit.function.segments[1]:.2f} s, average jump '
+          f'{before.average_jump:.4e} -> {after.average_jump:.4e} rad/s '
+          f'({verification["reduction"]:.1%} less)')
+    return 0
+
+
+def run_reproduce(args: argparse.Namespace) -> int:
+    """Run Sections 4.2-4.4 and print the report or JSON."""
+    from fault_tolerant_planner.tools.reproduce import format_report, reproduce
+    figures, raw = reproduce()
+    if args.plots:
+        from fault_tolerant_planner.tools.plots import write_reproduction_plots
+        for path in write_reproduction_plots(raw, args.plots):
+            print(f'wrote {path}', file=sys.stderr)
+    if args.json:
+        print(json.dumps(figures, indent=2))
+    else:
+        print(format_report(figures))
+    return 0
+
+
+def run_simulate(args: argparse.Namespace) -> int:
+    """One run exported as CSV."""
+    scenario = load_scenario(config_file(args.scenario))
+    path = scenario.path()
+    if args.ck is not None:
+        joint = args.lock or scenario.lock_joint
+        c = load_coefficient_file(args.ck, scenario=scenario,
+                                  locked_joint=joint).function(path.times)
+    else:
+        c = args.c
+    locked, lock_step = (), None
+    if args.lock is not None:
+        if args.at is None:
+            raise PlannerError('--lock needs --at T (s)')
+        locked = (scenario.arm.joint_index(args.lock),)
+        lock_step = int(round(args.at / path.dt))
+        if not 0 <= lock_step <= path.n_steps:
+            raise PlannerError(f'--at {args.at} s is outside the task 0..{path.duration} s')
+    run = simulate(scenario.arm, path, scenario.start_configuration, c, locked=locked,
+                   lock_step=lock_step)
+    write_trajectory_csv(args.csv, run)
+    summary = f'wrote {len(run.times)} rows to {args.csv}'
+    if lock_step is not None:
+        summary += f'; jump at the lock {np.linalg.norm(run.jump):.4e} rad/s'
+    print(summary + f'; max deviation {run.max_deviation.max() * 1e3:.2f} mm')
+    return 0
+
+
+def write_trajectory_csv(path: str | Path, run) -> None:
+    """CSV with columns t, q_1..q_n, qd_1..qd_n, x, y, z (s, rad, rad/s, m)."""
+    n = run.q.shape[1]
+    with open(path, 'w', newline='', encoding='utf-8') as stream:
+        writer = csv.writer(stream)
+        writer.writerow(['t'] + [f'q_{i + 1}' for i in range(n)]
+                        + [f'qd_{i + 1}' for i in range(n)] + ['x', 'y', 'z'])
+        for s, t in enumerate(run.times):
+            writer.writerow([f'{t:.6f}'] + [f'{v:.12g}' for v in run.q[s]]
+                            + [f'{v:.12g}' for v in run.qd[s]]
+                            + [f'{v:.12g}' for v in run.position[s]])
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``ftplanner`` argument parser."""
+    parser = _Parser(prog='ftplanner', description=__doc__,
+                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest='command', required=True, parser_class=_Parser)
+    pre = sub.add_parser('precompute', help='sample and fit c_k(t), write the c_k(t) file')
+    pre.add_argument('--scenario', default='scenario_4_3.yaml',
+                     help='scenario YAML (a name in config/ or a path)')
+    pre.add_argument('--joint', help='locked joint (default: the scenario\'s lock.joint)')
+    pre.add_argument('--out', required=True, help='c_k(t) YAML file to write')
+    pre.add_argument('--quiet', action='store_true', help='no progress bar')
+    pre.set_defaults(run=run_precompute)
+    rep = sub.add_parser('reproduce', help='the paper\'s Sections 4.2-4.4')
+    rep.add_argument('--json', action='store_true', help='print one JSON object')
+    rep.add_argument('--plots', metavar='DIR', help='write Figures 5-9 as PNG files')
+    rep.set_defaults(run=run_reproduce)
+    sim = sub.add_parser('simulate', help='one run as CSV')
+    sim.add_argument('--scenario', default='scenario_4_3.yaml')
+    group = sim.add_mutually_exclusive_group()
+    group.add_argument('--c', type=float, default=0.0, help='constant c, rad^2/(m^3 s)')
+    group.add_argument('--ck', help='c_k(t) file from precompute')
+    sim.add_argument('--lock', metavar='JOINT', help='joint that locks')
+    sim.add_argument('--at', type=float, metavar='T', help='lock time, s')
+    sim.add_argument('--csv', required=True, help='CSV file to write')
+    sim.set_defaults(run=run_simulate)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; returns the exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:          # usage errors (code 2) and --help (code 0)
+        return int(exc.code or 0)
+    try:
+        return args.run(args)
+    except (PlannerError, OSError, ValueError) as exc:
+        print(f'ftplanner {args.command}: error: {exc}', file=sys.stderr)
+        return EXIT_USAGE
+
+
+if __name__ == '__main__':
+    sys.exit(main())

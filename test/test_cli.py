@@ -1,0 +1,72 @@
+"""ftplanner: reproduce, precompute and simulate end to end; bad input exits 2."""
+
+import csv
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from fault_tolerant_planner.tools.cli import main
+
+from conftest import CONFIG
+
+
+@pytest.fixture(scope='module')
+def reproduced():
+    out = subprocess.run([sys.executable, '-m', 'fault_tolerant_planner', 'reproduce',
+                          '--json'], capture_output=True, text=True, check=True)
+    return json.loads(out.stdout)
+
+
+def test_reproduce_json_matches_the_paper(reproduced):
+    s42, s44 = reproduced['section_4_2'], reproduced['section_4_4']
+    paper = [7.891e-3, 1.940e-2, 3.682e-3, 5.114e-4, 2.774e-4, 6.048e-4]
+    for joint in (0, 1, 2, 3, 5):
+        assert s42['jump_before'][joint] == pytest.approx(paper[joint], rel=0.01)
+    assert s42['jump_norm_before'] == pytest.approx(2.128e-2, rel=0.01)
+    assert s42['reduction'] >= 0.90
+    assert max(s42['max_position_deviation_m']) <= 0.01
+    lo, hi = s42['feasible_c']
+    assert lo <= s42['c_opt'] <= hi and len(s42['jump_after']) == 7
+    assert s42['jump_norm_after'] == pytest.approx(np.linalg.norm(s42['jump_after']))
+    assert s44['avg_jump_before'] == pytest.approx(0.0172, rel=0.05)
+    assert s44['reduction'] >= 0.75
+    assert s44['avg_accel_before'] == pytest.approx(s44['avg_jump_before'] / 0.05)
+    assert len(s44['fit']['coefficients']) == s44['fit']['order'] + 1
+    assert len(s44['fit']['segments']) == 2 and 'e' in s44['fit']
+
+
+def test_precompute_then_simulate(tmp_path, capsys):
+    ck = tmp_path / 'ck.yaml'
+    assert main(['precompute', '--scenario', str(CONFIG / 'scenario_4_3.yaml'), '--out',
+                 str(ck), '--quiet']) == 0
+    assert 'written' in capsys.readouterr().out
+    out_csv = tmp_path / 'run.csv'
+    assert main(['simulate', '--scenario', 'scenario_4_3.yaml', '--ck', str(ck), '--lock',
+                 'joint_2', '--at', '6.0', '--csv', str(out_csv)]) == 0
+    rows = list(csv.reader(out_csv.open()))
+    assert rows[0] == (['t'] + [f'q_{i}' for i in range(1, 8)]
+                       + [f'qd_{i}' for i in range(1, 8)] + ['x', 'y', 'z'])
+    assert len(rows) == 242
+    table = np.array(rows[1:], dtype=float)
+    assert np.all(table[121:, 9] == 0.0)          # qd_2 after the lock at step 120
+    assert np.all(table[120:, 2] == table[120, 2])  # q_2 holds its angle
+
+
+@pytest.mark.parametrize('argv, message', [
+    (['simulate', '--csv', 'x.csv', '--lock', 'joint_9', '--at', '1'], 'unknown joint'),
+    (['simulate', '--csv', 'x.csv', '--lock', 'joint_2'], '--at'),
+    (['simulate', '--csv', 'x.csv', '--lock', 'joint_2', '--at', '99'], 'outside'),
+    (['simulate', '--csv', 'x.csv', '--scenario', 'missing.yaml'], 'cannot read'),
+    (['simulate', '--csv', 'x.csv', '--c', 'abc'], 'invalid float'),
+    (['precompute'], 'required'),
+    (['frobnicate'], 'invalid choice'),
+])
+def test_bad_arguments_exit_2_with_one_line(argv, message, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
+    assert not (tmp_path / 'x.csv').exists()
