@@ -26,12 +26,29 @@ class TaskPath:
     :ivar position: desired end-effector position x_d(t_s), shape (N + 1, 3), m.
     :ivar velocity: desired velocity xd_d(t_s), shape (N + 1, 3), m/s; zero at s = 0 and N.
     :ivar dt: control interval, s.
+    :ivar start: x_d(0), shape (3,), m.  :ivar target: x_d(T), shape (3,), m.
+    :ivar blend: blend time t_a, s.
     """
 
     times: np.ndarray
     position: np.ndarray
     velocity: np.ndarray
     dt: float
+    start: np.ndarray
+    target: np.ndarray
+    blend: float
+
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Desired position (m) and velocity (m/s) at any time t (s), shape (3,) each.
+
+        Before 0 the path is at its start, after T at its target, at rest.
+        """
+        delta = self.target - self.start
+        length = float(np.linalg.norm(delta))
+        direction = delta / length if length > 0 else np.zeros(3)
+        s, sd = trapezoidal_profile(np.array(t), length, self.duration, self.blend)
+        moving = 0.0 <= t <= self.duration
+        return self.start + float(s) * direction, float(sd) * direction * moving
 
     @property
     def n_steps(self) -> int:
@@ -84,4 +101,5 @@ def straight_line_path(start: np.ndarray, target: np.ndarray, *, duration: float
     times = np.arange(int(round(steps)) + 1) * dt
     s, sd = trapezoidal_profile(times, length, duration, blend)
     return TaskPath(times=times, position=start + s[:, None] * direction,
-                    velocity=sd[:, None] * direction, dt=float(dt))
+                    velocity=sd[:, None] * direction, dt=float(dt), start=start,
+                    target=target, blend=float(blend))

@@ -1,8 +1,8 @@
 """ftplanner: offline planning, reproduction of the paper, and single runs.
 
 Subcommands: ``precompute`` (sample and fit c_k(t), write the file the planner node loads),
-``reproduce`` (the paper's Sections 4.2-4.4 side by side with its values) and ``simulate``
-(one run as CSV). Units: s, rad, rad/s, m; c in rad^2/(m^3 s).
+``reproduce`` (the paper's Sections 4.2-4.4 side by side with its values), ``simulate``
+(one run as CSV) and ``demo`` (the ROS nodes in closed loop with a lock, recorded to MCAP). Units: s, rad, rad/s, m; c in rad^2/(m^3 s).
 """
 
 import argparse
@@ -124,6 +124,24 @@ def write_trajectory_csv(path: str | Path, run) -> None:
                             + [f'{v:.12g}' for v in run.position[s]])
 
 
+def run_demo(args: argparse.Namespace) -> int:
+    """The closed loop with a lock, recorded to MCAP."""
+    from datetime import datetime, timezone
+
+    from fault_tolerant_planner.tools.demo import DemoOptions, format_summary, run_demo
+    if args.lock is not None and args.at is None:
+        raise PlannerError('--lock needs --at T (s)')
+    out = Path(args.out) if args.out else Path('runs') / (
+        'demo_' + datetime.now(timezone.utc).strftime('%Y%m%dT%H%M%SZ')
+        + ('_c0' if args.c0 else ''))
+    result = run_demo(DemoOptions(scenario=args.scenario, lock=args.lock, at=args.at or 0.0,
+                                  c0=args.c0, out=out,
+                                  coefficient_file=Path(args.ck) if args.ck else None))
+    (out / 'summary.json').write_text(json.dumps(result, indent=2))
+    print(json.dumps(result, indent=2) if args.json else format_summary(result))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``ftplanner`` argument parser."""
     parser = _Parser(prog='ftplanner', description=__doc__,
@@ -149,6 +167,16 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument('--at', type=float, metavar='T', help='lock time, s')
     sim.add_argument('--csv', required=True, help='CSV file to write')
     sim.set_defaults(run=run_simulate)
+    demo = sub.add_parser('demo', help='closed-loop run of the ROS nodes with a lock, '
+                          'recorded to MCAP')
+    demo.add_argument('--scenario', default='scenario_4_3.yaml')
+    demo.add_argument('--lock', metavar='JOINT', help='joint to lock (default: none)')
+    demo.add_argument('--at', type=float, metavar='T', help='task time of the lock, s')
+    demo.add_argument('--c0', action='store_true', help='no compensation (c = 0)')
+    demo.add_argument('--ck', help='c_k(t) file (default: precomputed into the output)')
+    demo.add_argument('--out', help='output folder (default runs/demo_<UTC time>)')
+    demo.add_argument('--json', action='store_true', help='print the summary as JSON')
+    demo.set_defaults(run=run_demo)
     return parser
 
 
@@ -161,7 +189,7 @@ def main(argv: list[str] | None = None) -> int:
         return int(exc.code or 0)
     try:
         return args.run(args)
-    except (PlannerError, OSError, ValueError) as exc:
+    except (PlannerError, OSError, ValueError, RuntimeError) as exc:
         print(f'ftplanner {args.command}: error: {exc}', file=sys.stderr)
         return EXIT_USAGE
 

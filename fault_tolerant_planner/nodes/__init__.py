@@ -1,0 +1,1 @@
+"""ROS 2 nodes: thin translations between messages and the core."""

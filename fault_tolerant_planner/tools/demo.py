@@ -1,0 +1,213 @@
+"""``ftplanner demo``: the closed loop with a lock injected on a topic, recorded to MCAP.
+
+Starts the recorder, planner, fault-monitor and simulated-arm nodes as separate processes (each
+in its own process group), waits until they see each other, publishes the lock on
+``fault/joint_lock`` when the task reaches the requested time, waits for the end, stops every
+node with SIGINT, and summarises the recording.
+"""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+NODES = ('recorder_node', 'planner_node', 'fault_monitor_node', 'sim_arm_node')
+RECORDED = ('joint_commands', 'joint_states', 'fault/joint_lock', 'planner/locked_joints',
+            'diagnostics', 'planner/desired_position', 'planner/actual_position')
+
+
+@dataclass
+class DemoOptions:
+    """What the demo runs."""
+
+    scenario: str
+    lock: str | None
+    at: float
+    c0: bool
+    out: Path
+    coefficient_file: Path | None = None
+    timeout_s: float = 120.0
+
+
+def child_environment() -> dict:
+    """This process's environment for a child Python of any venv (see README)."""
+    env = dict(os.environ)
+    env.pop('_ROS_WHEELS_BOOTSTRAP_COMPLETE', None)
+    return env
+
+
+def start_node(executable: str, parameters: dict, log_dir: Path) -> subprocess.Popen:
+    """Start ``python -m fault_tolerant_planner.nodes.<executable>`` in its own session."""
+    args = [sys.executable, '-m', f'fault_tolerant_planner.nodes.{executable}', '--ros-args']
+    for key, value in parameters.items():
+        args += ['-p', f'{key}:={value}']
+    log = open(log_dir / f'{executable}.log', 'wb')
+    return subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT,
+                            env=child_environment(), start_new_session=True)
+
+
+def stop(process: subprocess.Popen, timeout_s: float = 10.0) -> int:
+    """SIGINT the process group, then SIGKILL it if it does not exit in time."""
+    if process.poll() is None:
+        os.killpg(process.pid, signal.SIGINT)
+        try:
+            process.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
+    return process.returncode
+
+
+def run_demo(options: DemoOptions) -> dict:
+    """Run the closed loop once; return the summary figures (see :func:`print_summary`)."""
+    import rclpy
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+
+    from fault_tolerant_planner.core.scenario import load_scenario
+    from fault_tolerant_planner.nodes.qos import EVENT, STREAM
+    from fault_tolerant_planner.paths import config_file
+
+    scenario = load_scenario(config_file(options.scenario))
+    if options.lock is not None:
+        scenario.arm.joint_index(options.lock)
+    out = options.out
+    out.mkdir(parents=True, exist_ok=True)
+    (out / 'logs').mkdir(exist_ok=True)
+    ck = options.coefficient_file
+    if not options.c0 and ck is None:
+        ck = out / 'coefficient.yaml'
+        _precompute(options.scenario, options.lock or scenario.lock_joint, ck)
+    planner_params = {'scenario': str(config_file(options.scenario))}
+    if not options.c0:
+        planner_params['coefficient_file'] = str(ck)
+    bag = out / 'bag'
+    processes = {}
+    rclpy.init()
+    node = Node('demo')
+    commands = []
+    node.create_subscription(JointState, 'joint_commands', commands.append, STREAM)
+    lock_pub = node.create_publisher(String, 'fault/joint_lock', EVENT)
+    try:
+        processes['recorder_node'] = start_node('recorder_node', {'output': str(bag)},
+                                                out / 'logs')
+        processes['planner_node'] = start_node('planner_node', planner_params, out / 'logs')
+        processes['fault_monitor_node'] = start_node(
+            'fault_monitor_node', {'arm': str(scenario_arm_file(options.scenario))},
+            out / 'logs')
+        _wait(node, lambda: _recorder_ready(node, ('joint_commands', 'fault/joint_lock',
+                                                   'planner/locked_joints', 'diagnostics')),
+              options.timeout_s, processes, 'the recorder to subscribe to the graph')
+        processes['sim_arm_node'] = start_node(
+            'sim_arm_node', {'scenario': str(config_file(options.scenario)),
+                             'wait_for_subscribers': 3}, out / 'logs')
+        _wait(node, lambda: len(commands) > 0, options.timeout_s, processes,
+              'the first command')
+        n_ticks = int(round(scenario.duration / scenario.control_interval))
+        if options.lock is not None:
+            lock_tick = int(round(options.at / scenario.control_interval))
+            _wait(node, lambda: len(commands) > lock_tick, options.timeout_s, processes,
+                  f'task time {options.at} s')
+            lock_pub.publish(String(data=options.lock))
+        _wait(node, lambda: len(commands) > n_ticks + 10, options.timeout_s, processes,
+              'the end of the task')
+    finally:
+        codes = {}
+        for name in ('planner_node', 'sim_arm_node', 'fault_monitor_node', 'recorder_node'):
+            if name in processes:
+                codes[name] = stop(processes[name])
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return _summarise(scenario, options, bag, ck, codes)
+
+
+def scenario_arm_file(scenario_name: str) -> Path:
+    """The arm file a scenario file refers to."""
+    from fault_tolerant_planner.core.config_fields import load_yaml_mapping
+    from fault_tolerant_planner.paths import config_file
+    path = config_file(scenario_name)
+    return path.parent / load_yaml_mapping(path)['arm']
+
+
+def _precompute(scenario: str, joint: str, out: Path) -> None:
+    from fault_tolerant_planner.tools.cli import main as cli_main
+    if cli_main(['precompute', '--scenario', scenario, '--joint', joint, '--out', str(out),
+                 '--quiet']) != 0:
+        raise RuntimeError('precompute failed')
+
+
+def _recorder_ready(node, topics) -> bool:
+    for topic in topics:
+        names = [info.node_name for info in node.get_subscriptions_info_by_topic(topic)]
+        if 'recorder' not in names:
+            return False
+    return True
+
+
+def _wait(node, condition, timeout_s, processes, what) -> None:
+    import rclpy
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        dead = [n for n, p in processes.items() if p.poll() is not None]
+        if dead:
+            raise RuntimeError(f'{", ".join(dead)} exited while waiting for {what}')
+        if time.monotonic() > deadline:
+            raise TimeoutError(f'timed out waiting for {what}')
+        rclpy.spin_once(node, timeout_sec=0.01)
+
+
+def _summarise(scenario, options, bag, ck, codes) -> dict:
+    from fault_tolerant_planner.core.coefficient_file import load_coefficient_file
+    from fault_tolerant_planner.core.trajectory import simulate
+    from fault_tolerant_planner.tools.log_reader import read_messages
+    from fault_tolerant_planner.tools.run_summary import summarize
+    messages = read_messages(bag)
+    summary = summarize(messages, scenario.arm.joint_names, options.lock,
+                        nominal_period_s=scenario.control_interval)
+    result = {'bag': str(bag), 'exit_codes': codes, 'commands': summary.command_count,
+              'mean_period_s': summary.mean_period_s,
+              'p99_period_error_s': summary.p99_period_error_s,
+              'max_deviation_m': summary.max_deviation.tolist(),
+              'message_counts': _counts(messages)}
+    if options.lock is not None and summary.switch_tick is not None:
+        path = scenario.path()
+        c = 0.0 if options.c0 else load_coefficient_file(ck).function(path.times)
+        predicted = simulate(scenario.arm, path, scenario.start_configuration, c,
+                             locked=(scenario.arm.joint_index(options.lock),),
+                             lock_step=summary.switch_tick)
+        result.update({
+            'switch_tick': summary.switch_tick,
+            'switch_time_s': summary.switch_tick * scenario.control_interval,
+            'jump_rad_s': summary.jump.tolist(), 'jump_norm_rad_s': summary.jump_norm,
+            'predicted_jump_norm_rad_s': float(np.linalg.norm(predicted.jump)),
+            'locked_joint_zero_after_switch': summary.locked_joint_zero_after_switch})
+    return result
+
+
+def _counts(messages) -> dict:
+    counts = {}
+    for m in messages:
+        counts[m.topic] = counts.get(m.topic, 0) + 1
+    return counts
+
+
+def format_summary(result: dict) -> str:
+    """Short human-readable summary of :func:`run_demo`'s result."""
+    lines = [f'bag: {result["bag"]}',
+             f'commands: {result["commands"]}, mean period '
+             f'{result["mean_period_s"] * 1e3:.2f} ms (p99 error '
+             f'{result["p99_period_error_s"] * 1e3:.2f} ms)',
+             'max end-effector deviation (x, y, z): '
+             + ', '.join(f'{d * 1e3:.2f}' for d in result['max_deviation_m']) + ' mm']
+    if 'jump_norm_rad_s' in result:
+        lines.append(f'switch at tick {result["switch_tick"]} (t = '
+                     f'{result["switch_time_s"]:.2f} s): jump {result["jump_norm_rad_s"]:.4e}'
+                     f' rad/s, predicted by simulate {result["predicted_jump_norm_rad_s"]:.4e}'
+                     ' rad/s')
+    return '\n'.join(lines)
