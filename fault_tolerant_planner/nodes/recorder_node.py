@@ -1,0 +1,350 @@
+"""Node ``recorder``: record every topic of the ROS graph to a rosbag2 MCAP bag folder.
+
+Topics are discovered every ``discovery_period_s`` and each new one (with at least one
+publisher) gets a raw subscription, so the CDR bytes are stored untouched. As rosbag2 does,
+the subscription QoS is adapted to the publishers' offers (reliable if every publisher is,
+transient_local if every publisher is) and the publishers' profiles are stored as the
+channel's ``offered_qos_profiles``. ``/rosout``, ``/parameter_events`` and hidden topics are
+skipped unless listed in ``topics``.
+
+Run: ``python -m fault_tolerant_planner.nodes.recorder_node --ros-args -p output:=runs/b``.
+SIGINT and SIGTERM finish the bag cleanly; a bad parameter stops the node at start with a
+one-line message and exit code 2.
+"""
+
+import datetime
+import functools
+import importlib
+import os
+import signal
+import sys
+import time
+from typing import Any, Dict, List, Optional, Sequence, Set
+
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+import rclpy
+from rclpy.context import Context
+from rclpy.exceptions import (
+    InvalidParameterTypeException, InvalidParameterValueException, ParameterException)
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import (
+    DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy)
+
+from fault_tolerant_planner.recording.bag_writer import (
+    BagWriter, INT64_MAX, OfferedQos, RecordingError)
+from fault_tolerant_planner.recording.message_definitions import ENCODING_UNKNOWN
+
+NODE_NAME = 'recorder'
+DEFAULT_SKIPPED_TOPICS = frozenset({'/rosout', '/parameter_events'})
+SUBSCRIPTION_DEPTH = 1000
+EXIT_BAD_PARAMETER = 2
+
+
+class ParameterError(ValueError):
+    """A parameter of the recorder is malformed."""
+
+    def __init__(self, name: str, reason: str) -> None:
+        """Record the parameter ``name`` and why it is rejected."""
+        super().__init__(f'invalid parameter {name!r}: {reason}')
+        self.parameter = name
+
+
+def default_output_path(now: Optional[datetime.datetime] = None) -> str:
+    """Return ``runs/bag_<UTC timestamp>``, the bag folder used when ``output`` is empty."""
+    now = now or datetime.datetime.now(datetime.timezone.utc)
+    return os.path.join('runs', now.strftime('bag_%Y%m%dT%H%M%SZ'))
+
+
+def import_message_type(type_name: str) -> type:
+    """Return the Python class of ``pkg/msg/Type``.
+
+    Raises:
+        ValueError: the name is malformed or the type is not installed.
+
+    """
+    parts = type_name.split('/')
+    if len(parts) != 3 or not all(parts):
+        raise ValueError(f'type name {type_name!r} is not of the form pkg/msg/Type')
+    try:
+        module = importlib.import_module(f'{parts[0]}.{parts[1]}')
+        return getattr(module, parts[2])
+    except (ImportError, AttributeError) as error:
+        raise ValueError(f'type {type_name} is not installed: {error}') from None
+
+
+def _duration_ns(duration: object) -> int:
+    nanoseconds = int(getattr(duration, 'nanoseconds', 0))
+    return min(max(nanoseconds, 0), INT64_MAX)
+
+
+def offered_qos_from_profile(profile: QoSProfile) -> OfferedQos:
+    """Convert an rclpy QoS profile (as a publisher offers it) to an ``OfferedQos``."""
+    return OfferedQos(
+        history=HistoryPolicy(int(profile.history)).name.lower(),
+        depth=max(int(profile.depth), 0),
+        reliability=ReliabilityPolicy(int(profile.reliability)).name.lower(),
+        durability=DurabilityPolicy(int(profile.durability)).name.lower(),
+        deadline_ns=_duration_ns(profile.deadline),
+        lifespan_ns=_duration_ns(profile.lifespan),
+        liveliness=LivelinessPolicy(int(profile.liveliness)).name.lower(),
+        liveliness_lease_duration_ns=_duration_ns(profile.liveliness_lease_duration),
+        avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions),
+    )
+
+
+def adapted_qos(offered: Sequence[QoSProfile]) -> QoSProfile:
+    """Return a subscription QoS compatible with every offer, as rosbag2 adapts it.
+
+    Reliable if every publisher offers reliable, else best effort; transient_local if every
+    publisher offers it, else volatile.
+    """
+    reliable = bool(offered) and all(
+        int(p.reliability) == ReliabilityPolicy.RELIABLE for p in offered)
+    transient = bool(offered) and all(
+        int(p.durability) == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=SUBSCRIPTION_DEPTH,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE)
+
+
+def is_hidden_topic(topic: str) -> bool:
+    """Tell whether a name component starts with ``_`` (rclpy's hidden-topic rule)."""
+    return any(token.startswith('_') for token in topic.split('/'))
+
+
+class RecorderNode(Node):
+    """Record the topics of the graph into a rosbag2 MCAP bag folder.
+
+    Parameters (read at start): ``output``, ``topics``, ``discovery_period_s``,
+    ``chunk_flush_period_s``. Call ``stop()`` (or ``destroy_node()``) to finish the bag.
+    """
+
+    def __init__(
+        self,
+        *,
+        context: Optional[Context] = None,
+        parameter_overrides: Optional[List[Parameter]] = None,
+        **node_options: Any,
+    ) -> None:
+        """Declare the parameters, create the bag and start discovery.
+
+        Args:
+            context: the rclpy context; the default context if None.
+            parameter_overrides: values of the parameters, e.g. ``Parameter('output', ...)``.
+            **node_options: further keyword options of ``rclpy.node.Node``.
+
+        Raises:
+            ParameterError: a parameter is malformed or the bag cannot be created.
+
+        """
+        super().__init__(NODE_NAME, context=context, parameter_overrides=parameter_overrides,
+                         **node_options)
+        self._writer: Optional[BagWriter] = None
+        self._discovery_timer = None
+        self._subscribed: Dict[str, object] = {}
+        self._warned: Set[str] = set()
+        self._write_errors = 0
+        try:
+            output, topics, discovery_period_s, flush_period_s = self._read_parameters()
+            self._explicit_topics = self._resolve_topics(topics)
+            try:
+                self._writer = BagWriter(output, flush_period_s=flush_period_s)
+            except RecordingError as error:
+                raise ParameterError('output', str(error)) from None
+        except ParameterError:
+            super().destroy_node()
+            raise
+        self.get_logger().info(f'recording to bag folder {self._writer.bag_path}')
+        self._discovery_timer = self.create_timer(discovery_period_s, self.discover_topics)
+        self.discover_topics()
+
+    @property
+    def bag_path(self) -> str:
+        """The absolute path of the bag folder."""
+        return self._writer.bag_path
+
+    @property
+    def recorded_topics(self) -> List[str]:
+        """The topics subscribed so far."""
+        return sorted(self._subscribed)
+
+    def _read_parameters(self):
+        period_range = FloatingPointRange(from_value=0.05, to_value=10.0, step=0.0)
+        declarations = [
+            ('output', '', ParameterDescriptor(
+                description='Bag folder to create (absent or empty); empty means '
+                            'runs/bag_<UTC timestamp> under the working directory.',
+                read_only=True)),
+            ('topics', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
+                description='Topics to record; empty or unset means every topic except '
+                            '/rosout, /parameter_events and hidden ones.', read_only=True)),
+            ('discovery_period_s', 0.2, ParameterDescriptor(
+                description='Period of topic discovery, s.', read_only=True,
+                floating_point_range=[period_range])),
+            ('chunk_flush_period_s', 0.5, ParameterDescriptor(
+                description='Longest wall time an MCAP chunk stays open before it is '
+                            'written to the file, s.', read_only=True,
+                floating_point_range=[period_range])),
+        ]
+        values = []
+        for name, default, descriptor in declarations:
+            try:
+                parameter = self.declare_parameter(name, default, descriptor)
+                value = parameter.value
+            except (InvalidParameterTypeException, InvalidParameterValueException,
+                    ParameterException) as error:
+                raise ParameterError(name, str(error).splitlines()[0]) from None
+            values.append(value)
+        output, topics, discovery_period_s, flush_period_s = values
+        return (output or default_output_path(), list(topics or []),
+                float(discovery_period_s), float(flush_period_s))
+
+    def _resolve_topics(self, topics: List[str]) -> Set[str]:
+        resolved = set()
+        for index, name in enumerate(topics):
+            if not name.strip():
+                raise ParameterError('topics', f'entry {index} is an empty topic name')
+            try:
+                resolved.add(self.resolve_topic_name(name.strip()))
+            except Exception as error:  # noqa: B902 (rclpy raises several name errors)
+                raise ParameterError('topics', f'entry {index} {name!r}: {error}') from None
+        return resolved
+
+    def _wanted(self, topic: str) -> bool:
+        if self._explicit_topics:
+            return topic in self._explicit_topics
+        return topic not in DEFAULT_SKIPPED_TOPICS and not is_hidden_topic(topic)
+
+    def _warn_once(self, key: str, text: str) -> None:
+        if key not in self._warned:
+            self._warned.add(key)
+            self.get_logger().warning(text)
+
+    def discover_topics(self) -> None:
+        """Subscribe to every wanted topic that has a publisher and is not recorded yet."""
+        if self._writer is None or self._writer.finished:
+            return
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._subscribed or not self._wanted(topic):
+                continue
+            if len(types) != 1:
+                self._warn_once(f'types:{topic}',
+                                f'topic {topic} has several types {types}; recording {types[0]}')
+            try:
+                self._subscribe(topic, types[0])
+            except Exception as error:  # noqa: B902 (one bad topic must not stop the rest)
+                self._warn_once(f'subscribe:{topic}', f'cannot record {topic}: {error}')
+
+    def _subscribe(self, topic: str, type_name: str) -> None:
+        infos = [info for info in self.get_publishers_info_by_topic(topic)
+                 if info.topic_type == type_name]
+        if not infos:
+            return
+        message_type = import_message_type(type_name)
+        profiles = [info.qos_profile for info in infos]
+        qos = adapted_qos(profiles)
+        for policy, wanted in (('reliability', ReliabilityPolicy.RELIABLE),
+                               ('durability', DurabilityPolicy.TRANSIENT_LOCAL)):
+            offers = {int(getattr(profile, policy)) == wanted for profile in profiles}
+            if len(offers) > 1:
+                self._warn_once(f'{policy}:{topic}',
+                                f'publishers of {topic} mix {policy} offers; using '
+                                f'{getattr(qos, policy).name.lower()}')
+        hashes = [str(info.topic_type_hash) for info in infos]
+        type_hash = next((h for h in hashes if h.startswith('RIHS')), '')
+        definition = self._writer.add_topic(
+            topic, type_name, offered_qos=[offered_qos_from_profile(p) for p in profiles],
+            type_description_hash=type_hash)
+        if definition.encoding == ENCODING_UNKNOWN:
+            self._warn_once(f'definition:{topic}',
+                            f'no message definition for {type_name}: {definition.error}')
+        self._subscribed[topic] = self.create_subscription(
+            message_type, topic, functools.partial(self._on_message, topic), qos, raw=True)
+        self.get_logger().info(
+            f'recording {topic} [{type_name}] ({qos.reliability.name.lower()}, '
+            f'{qos.durability.name.lower()})')
+
+    def _on_message(self, topic: str, data: bytes, info: object) -> None:
+        log_time_ns = time.time_ns()
+        publish_time_ns = log_time_ns
+        if isinstance(info, dict):
+            source = info.get('source_timestamp')
+            if isinstance(source, int) and 0 < source <= INT64_MAX:
+                publish_time_ns = source
+        try:
+            self._writer.write_message(topic, data, log_time_ns=log_time_ns,
+                                       publish_time_ns=publish_time_ns)
+        except Exception as error:  # noqa: B902 (a bad message never stops the recorder)
+            self._write_errors += 1
+            if self._write_errors == 1 or self._write_errors % 1000 == 0:
+                self.get_logger().error(
+                    f'cannot record a message on {topic} ({self._write_errors} so far): {error}')
+
+    def stop(self) -> None:
+        """Stop discovery and finish the bag; idempotent."""
+        writer = self._writer
+        if writer is None or writer.finished:
+            return
+        if self._discovery_timer is not None:
+            self._discovery_timer.cancel()
+        try:
+            writer.finish()
+        except RecordingError as error:
+            print(f'{NODE_NAME}: {error}', file=sys.stderr, flush=True)
+            return
+        counts = self.topic_message_counts()
+        self._log_info(f'bag {writer.bag_path} finished: {sum(counts.values())} messages on '
+                       f'{len(counts)} topics')
+
+    def topic_message_counts(self) -> Dict[str, int]:
+        """Return how many messages were recorded on each topic so far."""
+        return self._writer.topic_message_counts() if self._writer is not None else {}
+
+    def _log_info(self, text: str) -> None:
+        # After shutdown (SIGINT, SIGTERM) /rosout is gone: print instead of logging.
+        if self.context.ok():
+            self.get_logger().info(text)
+        else:
+            print(f'{NODE_NAME}: {text}', flush=True)
+
+    def destroy_node(self) -> None:
+        """Finish the bag, then destroy the node."""
+        self.stop()
+        super().destroy_node()
+
+
+def _request_shutdown(signum: int, frame: object) -> None:
+    """Shut rclpy down on SIGTERM, so that ``spin`` returns and the bag is finished."""
+    rclpy.try_shutdown()
+
+
+def main(args: Optional[List[str]] = None) -> None:
+    """Run the recorder until SIGINT or SIGTERM; exit code 2 on a bad parameter."""
+    # Installed before rclpy.init so that rclpy's own handler, which wakes the executor at
+    # once, chains to it; on its own it shuts rclpy down at the executor's next wake-up.
+    signal.signal(signal.SIGTERM, _request_shutdown)
+    rclpy.init(args=args)
+    node = None
+    exit_code = 0
+    try:
+        node = RecorderNode()
+        print(f'recorder: bag folder {node.bag_path}', flush=True)
+        rclpy.spin(node)
+    except ParameterError as error:
+        print(f'{NODE_NAME}: {error}', file=sys.stderr, flush=True)
+        exit_code = EXIT_BAD_PARAMETER
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    if exit_code:
+        sys.exit(exit_code)
+
+
+if __name__ == '__main__':
+    main()
