@@ -33,3 +33,53 @@ def scenario_43():
 def configurations():
     """Twenty-four seeded random configurations, shape (24, 7), rad."""
     return np.random.default_rng(20261214).uniform(-np.pi, np.pi, (24, 7))
+
+
+# --- ROS graph helpers -------------------------------------------------------------------
+
+_DOMAIN = {'next': None}
+
+
+def unique_domain_id() -> int:
+    """A ROS domain id no other test of this run uses (10..99, spread by process id)."""
+    import os
+    if _DOMAIN['next'] is None:
+        _DOMAIN['next'] = 10 + (os.getpid() % 9) * 10
+    value = _DOMAIN['next']
+    _DOMAIN['next'] = 10 + (value - 9) % 90
+    return value
+
+
+def ros_child_env(domain_id: int) -> dict:
+    """Environment of a child Python process on its own ROS domain."""
+    import os
+    import sys
+    env = dict(os.environ)
+    env.pop('_ROS_WHEELS_BOOTSTRAP_COMPLETE', None)
+    env['PYTHONPATH'] = os.pathsep.join([str(CONFIG.parent)] + [
+        p for p in env.get('PYTHONPATH', '').split(os.pathsep) if p])
+    env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['ROS_DOMAIN_ID'] = str(domain_id)
+    env['PYTHONUNBUFFERED'] = '1'
+    return env
+
+
+def _run_demo(out, *extra):
+    import json
+    import subprocess
+    import sys
+    done = subprocess.run(
+        [sys.executable, '-m', 'fault_tolerant_planner', 'demo', '--lock', 'joint_2', '--at',
+         '6.0', '--out', str(out), '--json', *extra], capture_output=True, text=True,
+        env=ros_child_env(unique_domain_id()), timeout=180)
+    assert done.returncode == 0, done.stderr[-3000:]
+    return json.loads(done.stdout[done.stdout.index('{'):])
+
+
+@pytest.fixture(scope='session')
+def demo_runs(tmp_path_factory):
+    """The main job run twice (compensated and --c0): {name: (folder, summary)}."""
+    root = tmp_path_factory.mktemp('demo')
+    return {'compensated': (root / 'ck', _run_demo(root / 'ck')),
+            'c0': (root / 'c0', _run_demo(root / 'c0', '--c0'))}

@@ -17,9 +17,12 @@ from fault_tolerant_planner.paths import config_file
 class FaultMonitorNode(Node):
     """Validates lock reports, records lock angles, publishes the locked set (latched)."""
 
-    def __init__(self) -> None:
-        """Declare parameters, load the arm's joint names, connect the topics."""
-        super().__init__('fault_monitor')
+    def __init__(self, **node_options) -> None:
+        """Declare parameters, load the arm's joint names, connect the topics.
+
+        :param node_options: passed to :class:`rclpy.node.Node` (context, overrides, ...).
+        """
+        super().__init__('fault_monitor', **node_options)
         arm_file = declare(self, 'arm', 'ssrms_arm.yaml',
                            'Arm model YAML (name in config/ or path)')
         self.joint_names = load_arm_model(config_file(arm_file)).joint_names

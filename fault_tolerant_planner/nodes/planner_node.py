@@ -24,9 +24,12 @@ from fault_tolerant_planner.paths import config_file
 class PlannerNode(Node):
     """Thin ROS shell over :class:`~fault_tolerant_planner.core.online_planner.OnlinePlanner`."""
 
-    def __init__(self) -> None:
-        """Declare parameters, load scenario and c_k(t), connect topics; wait for the arm."""
-        super().__init__('planner')
+    def __init__(self, **node_options) -> None:
+        """Declare parameters, load scenario and c_k(t), connect topics; wait for the arm.
+
+        :param node_options: passed to :class:`rclpy.node.Node` (context, overrides, ...).
+        """
+        super().__init__('planner', **node_options)
         scenario_file = declare(self, 'scenario', 'scenario_4_3.yaml',
                                 'Scenario YAML (name in config/ or path): arm, start, path')
         ck_file = declare(self, 'coefficient_file', '',

@@ -20,9 +20,12 @@ from fault_tolerant_planner.paths import config_file
 class SimArmNode(Node):
     """Kinematic arm: q advances by the latest commanded velocity every integration step."""
 
-    def __init__(self) -> None:
-        """Declare parameters, load the scenario's arm and start configuration, start timers."""
-        super().__init__('sim_arm')
+    def __init__(self, **node_options) -> None:
+        """Declare parameters, load the scenario's arm and start configuration, start timers.
+
+        :param node_options: passed to :class:`rclpy.node.Node` (context, overrides, ...).
+        """
+        super().__init__('sim_arm', **node_options)
         scenario_file = declare(self, 'scenario', 'scenario_4_3.yaml',
                                 'Scenario YAML (name in config/ or path): arm and start q')
         self.rate_hz = declare(self, 'rate_hz', 100.0, 'Integration and publish rate, Hz',

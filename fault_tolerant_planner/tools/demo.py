@@ -71,7 +71,7 @@ def run_demo(options: DemoOptions) -> dict:
     from std_msgs.msg import String
 
     from fault_tolerant_planner.core.scenario import load_scenario
-    from fault_tolerant_planner.nodes.qos import EVENT, STREAM
+    from fault_tolerant_planner.nodes.qos import EVENT
     from fault_tolerant_planner.paths import config_file
 
     scenario = load_scenario(config_file(options.scenario))
@@ -91,8 +91,8 @@ def run_demo(options: DemoOptions) -> dict:
     processes = {}
     rclpy.init()
     node = Node('demo')
-    commands = []
-    node.create_subscription(JointState, 'joint_commands', commands.append, STREAM)
+    witness = _Witness(node)
+    commands = witness.messages['joint_commands']
     lock_pub = node.create_publisher(String, 'fault/joint_lock', EVENT)
     try:
         processes['recorder_node'] = start_node('recorder_node', {'output': str(bag)},
@@ -106,7 +106,7 @@ def run_demo(options: DemoOptions) -> dict:
               options.timeout_s, processes, 'the recorder to subscribe to the graph')
         processes['sim_arm_node'] = start_node(
             'sim_arm_node', {'scenario': str(config_file(options.scenario)),
-                             'wait_for_subscribers': 3}, out / 'logs')
+                             'wait_for_subscribers': 4}, out / 'logs')
         _wait(node, lambda: len(commands) > 0, options.timeout_s, processes,
               'the first command')
         n_ticks = int(round(scenario.duration / scenario.control_interval))
@@ -118,13 +118,65 @@ def run_demo(options: DemoOptions) -> dict:
         _wait(node, lambda: len(commands) > n_ticks + 10, options.timeout_s, processes,
               'the end of the task')
     finally:
-        codes = {}
-        for name in ('planner_node', 'sim_arm_node', 'fault_monitor_node', 'recorder_node'):
-            if name in processes:
-                codes[name] = stop(processes[name])
+        codes = _stop_all(node, processes)
         node.destroy_node()
         rclpy.try_shutdown()
-    return _summarise(scenario, options, bag, ck, codes)
+    result = _summarise(scenario, options, bag, ck, codes)
+    result['witness_counts'] = {f'/{topic}': len(msgs) for topic, msgs in
+                                witness.messages.items()}
+    result['witness_not_in_bag'] = _not_in_bag(witness.messages['joint_states'], bag)
+    return result
+
+
+def _not_in_bag(witnessed: list, bag: Path) -> list[int]:
+    """Indices of witnessed joint states whose stamp is missing from the bag."""
+    from fault_tolerant_planner.tools.log_reader import read_messages
+    stamps = {(m.message.header.stamp.sec, m.message.header.stamp.nanosec)
+              for m in read_messages(bag, ['/joint_states'])}
+    return [k for k, m in enumerate(witnessed)
+            if (m.header.stamp.sec, m.header.stamp.nanosec) not in stamps]
+
+
+class _Witness:
+    """Independent subscriptions that count what the nodes publish."""
+
+    def __init__(self, node) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import PointStamped
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import String
+
+        from fault_tolerant_planner.nodes.qos import EVENT, LATCHED, STREAM
+        types = {'joint_commands': (JointState, STREAM), 'joint_states': (JointState, STREAM),
+                 'fault/joint_lock': (String, EVENT),
+                 'planner/locked_joints': (JointState, LATCHED),
+                 'diagnostics': (DiagnosticArray, 100),
+                 'planner/desired_position': (PointStamped, 100),
+                 'planner/actual_position': (PointStamped, 100)}
+        self.messages = {topic: [] for topic in types}
+        for topic, (msg_type, qos) in types.items():
+            node.create_subscription(msg_type, topic, self.messages[topic].append, qos)
+
+
+def _stop_all(node, processes: dict) -> dict:
+    """Stop the nodes (recorder last) while the witness keeps spinning."""
+    import rclpy
+    codes = {}
+    others = [n for n in processes if n != 'recorder_node']
+    for name in others:
+        if processes[name].poll() is None:
+            os.killpg(processes[name].pid, signal.SIGINT)
+    deadline = time.monotonic() + 10.0
+    while any(processes[n].poll() is None for n in others) and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.01)
+    drain = time.monotonic() + 0.5
+    while time.monotonic() < drain:
+        rclpy.spin_once(node, timeout_sec=0.01)
+    for name in others:
+        codes[name] = stop(processes[name])
+    if 'recorder_node' in processes:
+        codes['recorder_node'] = stop(processes['recorder_node'])
+    return codes
 
 
 def scenario_arm_file(scenario_name: str) -> Path:

@@ -1,0 +1,77 @@
+"""The main job end to end: four node processes, a lock injected on a topic, MCAP recorded."""
+
+import numpy as np
+import pytest
+import yaml
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.highlevel import AnyReader
+
+from fault_tolerant_planner.core.coefficient_file import load_coefficient_file
+from fault_tolerant_planner.core.trajectory import simulate
+
+
+def test_commands_at_20_hz_and_clean_exit(demo_runs):
+    _, summary = demo_runs['compensated']
+    assert summary['mean_period_s'] == pytest.approx(0.05, rel=0.01)
+    assert summary['commands'] >= 240
+    assert set(summary['exit_codes'].values()) == {0}
+
+
+def test_lock_switch_jump_and_deviation(demo_runs, scenario_43):
+    folder, summary = demo_runs['compensated']
+    _, c0 = demo_runs['c0']
+    assert summary['locked_joint_zero_after_switch']
+    # The lock is published after the command of t = 6.0 s; the planner switches next tick.
+    assert summary['switch_time_s'] in (pytest.approx(6.05), pytest.approx(6.10))
+    assert max(summary['max_deviation_m']) <= 0.01
+    # Independent prediction: the open-loop model of the same lock step.
+    path = scenario_43.path()
+    c = load_coefficient_file(folder / 'coefficient.yaml', scenario=scenario_43).function(
+        path.times)
+    predicted = simulate(scenario_43.arm, path, scenario_43.start_configuration, c,
+                         locked=(1,), lock_step=summary['switch_tick'])
+    assert summary['jump_norm_rad_s'] == pytest.approx(np.linalg.norm(predicted.jump),
+                                                       rel=0.2)
+    assert c0['jump_norm_rad_s'] >= 3 * summary['jump_norm_rad_s']
+
+
+def test_every_published_message_is_in_the_bag(demo_runs):
+    for name in ('compensated', 'c0'):
+        _, summary = demo_runs[name]
+        for topic, count in summary['witness_counts'].items():
+            assert summary['message_counts'].get(topic) == count, (topic, summary[
+                'witness_not_in_bag'])
+        assert summary['message_counts']['/fault/joint_lock'] == 1
+
+
+def test_bag_opens_with_rosbags_and_mcap_ros2(demo_runs):
+    folder, summary = demo_runs['compensated']
+    bag = folder / 'bag'
+    with AnyReader([bag]) as reader:
+        counts = {}
+        for connection, _, raw in reader.messages():
+            msg = reader.deserialize(raw, connection.msgtype)
+            counts[connection.topic] = counts.get(connection.topic, 0) + 1
+            if connection.topic == '/fault/joint_lock':
+                assert msg.data == 'joint_2'
+    assert counts == summary['message_counts']
+    with open(next(bag.glob('*.mcap')), 'rb') as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        assert reader.get_header().profile == 'ros2'
+        decoded = sum(1 for _ in reader.iter_decoded_messages())
+    assert decoded == sum(summary['message_counts'].values())
+    metadata = yaml.safe_load((bag / 'metadata.yaml').read_text())
+    info = metadata['rosbag2_bagfile_information']
+    assert info['storage_identifier'] == 'mcap'
+    assert info['message_count'] == decoded
+
+
+def test_locked_set_in_the_log(demo_runs):
+    folder, _ = demo_runs['compensated']
+    with open(next((folder / 'bag').glob('*.mcap')), 'rb') as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        locked = [m for _, _, _, m in reader.iter_decoded_messages(
+            topics=['/planner/locked_joints'])]
+    assert [list(m.name) for m in locked] == [[], ['joint_2']]
+    assert np.isfinite(locked[-1].position[0])
