@@ -9,7 +9,7 @@ OUT ?= runs
 # ROS 2 from PyPI: ament_index looks in the venv; tests stay on this machine.
 ROS_ENV := AMENT_PREFIX_PATH=$(abspath $(VENV)) ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 
-.PHONY: setup demo test bench clean
+.PHONY: setup demo demo-c0 reproduce test bench clean
 
 setup: $(STAMP)
 
@@ -20,7 +20,15 @@ $(STAMP): requirements.txt requirements-test.txt setup.py setup.cfg package.xml
 	$(PY) -m pip install --quiet --no-deps -e .
 	touch $(STAMP)
 
+# The main job: the 4.3 scenario in closed loop, joint_2 locked at 6 s, recorded to MCAP.
 demo: setup
+	$(ROS_ENV) $(PY) -m fault_tolerant_planner demo --lock joint_2 --at 6.0
+
+# The same without compensation, and the paper's tables and figures.
+demo-c0: setup
+	$(ROS_ENV) $(PY) -m fault_tolerant_planner demo --lock joint_2 --at 6.0 --c0
+
+reproduce: setup
 	$(ROS_ENV) $(PY) -m fault_tolerant_planner reproduce --plots $(OUT)/plots
 
 test: setup

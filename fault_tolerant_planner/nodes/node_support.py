@@ -46,6 +46,11 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         name = getattr(node, 'get_name', lambda: 'node')()
         print(f'[{name}] cannot start: {exc}', file=sys.stderr)
         return EXIT_CONFIG
+    except Exception:
+        # A signal can shut the context down while the executor builds its wait set; rclpy
+        # then raises RCLError instead of ExternalShutdownException. That is a shutdown.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()

@@ -338,6 +338,11 @@ def main(args: Optional[List[str]] = None) -> None:
         exit_code = EXIT_BAD_PARAMETER
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        # A signal can invalidate the context while the executor builds its wait set
+        # (RCLError instead of ExternalShutdownException): that is a shutdown too.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()
