@@ -154,7 +154,9 @@ def test_planner_tracks_and_switches_to_the_reduced_jacobian(graph, scenario_43)
     assert commands == []                           # waits for the arm
     q = scenario_43.start_configuration
     order = [3, 1, 0, 2, 6, 5, 4]
-    states.publish(_state([NAMES[k] for k in order], q[order]))
+    # A fixed configuration keeps arriving (names in another order than the arm's).
+    graph.probe.create_timer(0.02, lambda: states.publish(_state([NAMES[k] for k in order],
+                                                                  q[order])))
     graph.spin_until(lambda: len(commands) >= 50, timeout_s=10, what='50 commands')
     path = scenario_43.path()
     jacobian = position_jacobian(scenario_43.arm, q)

@@ -4,7 +4,9 @@ Task time advances by one period per tick (t_k = k * period, k = 0, 1, ...), so 
 sequence is that of eq. (18)/(29) evaluated at the *measured* q. A change of the locked set is
 applied from the next tick on (reduced Jacobian, locked joints commanded 0); the step of the
 command at that tick is the velocity jump of eq. (14) as the planner sees it. After the task
-time T the planner holds zero velocity.
+time T the planner holds zero velocity. Every command passes the safety layer of
+:mod:`safe_command`: damped least squares near a singular (reduced) Jacobian, zero when fewer
+than three joints are healthy, and scaling to the joint limits of eq. (12).
 """
 
 from collections.abc import Callable
@@ -13,11 +15,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from fault_tolerant_planner.core.arm_model import ArmModel
-from fault_tolerant_planner.core.joint_lock import healthy_mask
+from fault_tolerant_planner.core.joint_lock import healthy_mask, pad_locked
+from fault_tolerant_planner.core.kinematics import joint_frames, position_jacobian_from_frames
 from fault_tolerant_planner.core.path import TaskPath
 from fault_tolerant_planner.core.resolved_rate import rate_terms
+from fault_tolerant_planner.core.safe_command import (
+    TASK_DIMENSION, SafetySettings, damped_task_velocity, limit_scale)
 
-TRACKING, REDUCED, FINISHED, SINGULAR = 'tracking', 'reduced', 'finished', 'singular'
+TRACKING, REDUCED, FINISHED = 'tracking', 'reduced', 'finished'
+DAMPED, INFEASIBLE, STALE = 'damped', 'infeasible', 'stale'
 
 
 @dataclass(frozen=True)
@@ -30,9 +36,14 @@ class Command:
     :ivar desired_position: x_d(t_k), shape (3,), m.
     :ivar actual_position: p_e(q measured), shape (3,), m.
     :ivar c: coefficient used, rad^2/(m^3 s).
-    :ivar mode: tracking, reduced, finished or singular.
+    :ivar mode: tracking, reduced, damped (near-singular Jacobian, damped least squares),
+        infeasible (too few healthy joints: zero), stale (no fresh joint state: zero) or
+        finished (after T: zero).
     :ivar locked: indices of the joints treated as locked.
     :ivar jump: step of the command at a switch of the locked set, shape (n,), rad/s, else None.
+    :ivar scale: factor applied to meet the joint limits (1: none).
+    :ivar sigma_min: smallest singular value of the task Jacobian, m/rad (nan if not computed).
+    :ivar reason: why the command is not the plain law, or ''.
     """
 
     tick: int
@@ -45,18 +56,22 @@ class Command:
     mode: str
     locked: tuple[int, ...]
     jump: np.ndarray | None = None
+    scale: float = 1.0
+    sigma_min: float = float('nan')
+    reason: str = ''
 
 
 class OnlinePlanner:
     """Stateful tick-by-tick planner over the core (no ROS)."""
 
     def __init__(self, model: ArmModel, path: TaskPath, coefficient: Callable[[float], float],
-                 *, period_s: float) -> None:
+                 *, period_s: float, safety: SafetySettings = SafetySettings()) -> None:
         """Plan ``path`` for ``model`` with c = coefficient(t), one tick every ``period_s``."""
         if not period_s > 0:
             raise ValueError(f'period_s must be > 0, got {period_s}')
         self.model, self.path, self.coefficient = model, path, coefficient
         self.period_s = float(period_s)
+        self.safety = safety
         self._locked: tuple[int, ...] = ()
         self._switch_pending = False
         self._previous = np.zeros(model.n_joints)
@@ -75,29 +90,61 @@ class OnlinePlanner:
         self._locked, self._switch_pending = new, True
         return True
 
+    def hold(self, tick: int, q: np.ndarray, reason: str) -> Command:
+        """Zero command (e.g. while the joint states are stale); task time does not advance."""
+        return self._finish(tick, np.asarray(q, dtype=float), np.zeros(self.model.n_joints),
+                            0.0, STALE, reason=reason)
+
     def step(self, tick: int, q: np.ndarray) -> Command:
         """Compute the command of tick ``tick`` from the measured joint angles ``q`` (rad)."""
         t = tick * self.period_s
         q = np.asarray(q, dtype=float)
-        desired, xd = self.path.at(t)
+        _, xd = self.path.at(t)
         healthy = healthy_mask(self.model.n_joints, self._locked)
-        c = 0.0
+        n = self.model.n_joints
         if t >= self.path.duration:
-            mode = FINISHED
-            terms = rate_terms(self.model, q, np.zeros(3), healthy)
-            velocity = np.zeros(self.model.n_joints)
-        else:
-            c = float(self.coefficient(t))
-            terms = rate_terms(self.model, q, xd, healthy)
-            velocity = terms.command(c)
-            mode = REDUCED if self._locked else TRACKING
-            if not np.all(np.isfinite(velocity)):
-                velocity, mode = np.zeros(self.model.n_joints), SINGULAR
+            return self._finish(tick, q, np.zeros(n), 0.0, FINISHED, t=t)
+        if healthy.sum() < TASK_DIMENSION:
+            return self._finish(tick, q, np.zeros(n), 0.0, INFEASIBLE, t=t, reason=(
+                f'{healthy.sum()} healthy joints cannot follow a 3-D position'))
+        frames = joint_frames(self.model, q)
+        jacobian = position_jacobian_from_frames(frames)[:, healthy]
+        sigma_min = float(np.linalg.svd(jacobian, compute_uv=False)[-1])
+        if sigma_min < self.safety.singular_value_threshold:
+            velocity, sigma_min, damping = damped_task_velocity(jacobian, xd, self.safety)
+            return self._finish(tick, q, pad_locked(velocity, healthy), 0.0, DAMPED, t=t,
+                                sigma_min=sigma_min, position=frames.end_effector, reason=(
+                                    f'sigma_min {sigma_min:.3g} m/rad below '
+                                    f'{self.safety.singular_value_threshold} m/rad: damped '
+                                    f'least squares, lambda {damping:.3g} m/rad'))
+        c = float(self.coefficient(t))
+        velocity = rate_terms(self.model, q, xd, healthy).command(c)
+        return self._finish(tick, q, velocity, c, REDUCED if self._locked else TRACKING, t=t,
+                            sigma_min=sigma_min, position=frames.end_effector)
+
+    def _finish(self, tick: int, q: np.ndarray, velocity: np.ndarray, c: float, mode: str, *,
+                t: float | None = None, sigma_min: float = float('nan'), reason: str = '',
+                position: np.ndarray | None = None) -> Command:
+        """Apply the limits, remember the command, report a switch, build the Command."""
+        t = tick * self.period_s if t is None else t
+        if not np.all(np.isfinite(velocity)):
+            velocity, mode, reason = np.zeros(self.model.n_joints), INFEASIBLE, \
+                'non-finite command'
+        velocity = np.where(healthy_mask(self.model.n_joints, self._locked), velocity, 0.0)
+        scale = limit_scale(velocity, self._previous, self.model.velocity_limit,
+                            self.model.acceleration_limit * self.period_s)
+        if scale < 1.0:
+            velocity = velocity * scale
+            reason = (reason + '; ' if reason else '') + f'scaled by {scale:.3f} to the limits'
         jump = None
         if self._switch_pending:
             jump, self._switch_pending = velocity - self._previous, False
         self._previous = velocity
-        return Command(tick=tick, time=t, velocity=velocity, position=q + velocity *
-                       self.period_s, desired_position=desired,
-                       actual_position=terms.position, c=c, mode=mode, locked=self._locked,
-                       jump=jump)
+        desired, _ = self.path.at(t)
+        return Command(tick=tick, time=t, velocity=velocity,
+                       position=q + velocity * self.period_s, desired_position=desired,
+                       actual_position=(joint_frames(self.model, q).end_effector
+                                        if position is None else position), c=c, mode=mode,
+                       locked=self._locked, jump=jump, scale=scale, sigma_min=sigma_min,
+                       reason=reason)
+

@@ -10,7 +10,8 @@ from std_msgs.msg import Float64
 
 from fault_tolerant_planner.core.coefficient_file import load_coefficient_file
 from fault_tolerant_planner.core.errors import ConfigError
-from fault_tolerant_planner.core.online_planner import OnlinePlanner
+from fault_tolerant_planner.core.online_planner import (
+    DAMPED, INFEASIBLE, STALE, OnlinePlanner)
 from fault_tolerant_planner.core.scenario import load_scenario
 from fault_tolerant_planner.nodes.conversions import (
     MessageError, diagnostics, joint_positions, joint_state, point_stamped)
@@ -40,6 +41,10 @@ class PlannerNode(Node):
         self.rate_hz = declare(self, 'rate_hz', 20.0, 'Command rate, Hz',
                                floating_range=(1.0, 1000.0))
         self.frame_id = declare(self, 'frame_id', 'base', 'Frame of the end-effector points')
+        self.state_timeout_s = declare(
+            self, 'state_timeout_s', 0.2,
+            'Hold zero velocity if no valid joint state arrived for this long, s',
+            floating_range=(0.01, 10.0))
         if not scenario_file:
             raise ConfigError('parameter scenario', 'must name a scenario file')
         scenario = load_scenario(config_file(scenario_file))
@@ -59,8 +64,11 @@ class PlannerNode(Node):
                                      period_s=1.0 / self.rate_hz)
         self.q = None
         self.q_stamp = None
+        self.q_received_ns = None
+        self.rejected = {'joint_states': 0, 'locked_joints': 0}
         self.tick = 0
         self.last = None
+        self.last_mode = None
         self.last_jump = None
         self.command_pub = self.create_publisher(JointState, TOPIC_COMMANDS, STREAM)
         self.desired_pub = self.create_publisher(PointStamped, TOPIC_DESIRED, 10)
@@ -79,16 +87,21 @@ class PlannerNode(Node):
         """Keep the latest measured configuration."""
         try:
             self.q, _ = joint_positions(msg, self.joint_names)
-            self.q_stamp = msg.header.stamp
         except MessageError as exc:
+            self.rejected['joint_states'] += 1
             self.get_logger().warning(f'joint state rejected: {exc}',
                                       throttle_duration_sec=1.0)
+            return
+        self.q_stamp = msg.header.stamp
+        self.q_received_ns = self.get_clock().now().nanoseconds
 
     def on_locked(self, msg: JointState) -> None:
         """Switch to the reduced Jacobian of the reported locked set from the next tick."""
         unknown = [n for n in msg.name if n not in self.joint_names]
-        if unknown:
-            self.get_logger().error(f'locked set with unknown joints {unknown} ignored')
+        if unknown or len(set(msg.name)) != len(msg.name):
+            self.rejected['locked_joints'] += 1
+            self.get_logger().error(f'locked set {list(msg.name)} ignored: unknown or '
+                                    'duplicate joints', throttle_duration_sec=1.0)
             return
         if self.planner.set_locked({self.joint_names.index(n) for n in msg.name}):
             self.get_logger().warning(f'locked joints {list(msg.name)}: reduced Jacobian '
@@ -98,9 +111,21 @@ class PlannerNode(Node):
         """Compute and publish one command (nothing until the first joint state)."""
         if self.q is None:
             return
-        command = self.planner.step(self.tick, self.q)
-        self.tick += 1
-        stamp = self.get_clock().now().to_msg()
+        now = self.get_clock().now()
+        age_s = (now.nanoseconds - self.q_received_ns) * 1e-9
+        if age_s > self.state_timeout_s:
+            # Stale: hold still, task time pauses; it resumes with the next valid state.
+            command = self.planner.hold(self.tick, self.q, f'no valid joint state for '
+                                        f'{age_s:.2f} s (timeout {self.state_timeout_s} s)')
+            self.get_logger().warning(command.reason, throttle_duration_sec=1.0)
+        else:
+            command = self.planner.step(self.tick, self.q)
+            self.tick += 1
+        if command.mode != self.last_mode:
+            self.get_logger().info(f'mode {command.mode}' + (f': {command.reason}'
+                                                              if command.reason else ''))
+            self.last_mode = command.mode
+        stamp = now.to_msg()
         self.command_pub.publish(joint_state(self.joint_names, command.position,
                                              command.velocity, stamp))
         self.desired_pub.publish(point_stamped(command.desired_position, stamp, self.frame_id))
@@ -126,10 +151,16 @@ class PlannerNode(Node):
         else:
             values = {'mode': self.last.mode, 'task_time_s': self.last.time,
                       'c': self.last.c, 'c_source': self.c_source,
-                      'locked_joints': [self.joint_names[k] for k in self.last.locked]}
-            level = DiagnosticStatus.OK if self.last.mode != 'singular' else \
-                DiagnosticStatus.ERROR
-            message = self.last.mode
+                      'locked_joints': [self.joint_names[k] for k in self.last.locked],
+                      'limit_scale': self.last.scale, 'sigma_min_m_per_rad':
+                      self.last.sigma_min, 'reason': self.last.reason,
+                      'rejected_joint_states': self.rejected['joint_states'],
+                      'rejected_locked_sets': self.rejected['locked_joints']}
+            level = {INFEASIBLE: DiagnosticStatus.ERROR, STALE: DiagnosticStatus.ERROR,
+                     DAMPED: DiagnosticStatus.WARN}.get(self.last.mode, DiagnosticStatus.OK)
+            if self.last.scale < 1.0 or any(self.rejected.values()):
+                level = max(level, DiagnosticStatus.WARN)
+            message = self.last.mode + (f': {self.last.reason}' if self.last.reason else '')
         if self.last_jump is not None:
             values['jump_time_s'] = self.last_jump.time
             values['jump_norm_rad_s'] = float(np.linalg.norm(self.last_jump.jump))
