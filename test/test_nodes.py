@@ -6,10 +6,6 @@ import time
 
 import numpy as np
 import pytest
-import rclpy
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -20,70 +16,11 @@ from fault_tolerant_planner.nodes.qos import EVENT, LATCHED, STREAM
 from fault_tolerant_planner.nodes.sim_arm_node import SimArmNode
 
 from conftest import CONFIG, ros_child_env, unique_domain_id
-
-NAMES = [f'joint_{i}' for i in range(1, 8)]
-
-
-class Graph:
-    """A private context, an executor and a probe node to publish and listen."""
-
-    def __init__(self) -> None:
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=unique_domain_id())
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.probe = rclpy.create_node('probe', context=self.context)
-        self.executor.add_node(self.probe)
-        self.received: dict[str, list] = {}
-
-    def add(self, node):
-        self.executor.add_node(node)
-        return node
-
-    def listen(self, topic, msg_type, qos):
-        self.received[topic] = []
-        self.probe.create_subscription(msg_type, topic, self.received[topic].append, qos)
-        return self.received[topic]
-
-    def spin_until(self, predicate, timeout_s=10.0, what='condition'):
-        deadline = time.monotonic() + timeout_s
-        while not predicate():
-            if time.monotonic() > deadline:
-                raise AssertionError(f'timed out waiting for {what}')
-            self.executor.spin_once(timeout_sec=0.01)
-
-    def spin_for(self, seconds):
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.01)
-
-    def close(self):
-        for node in list(self.executor.get_nodes()):
-            self.executor.remove_node(node)
-            node.destroy_node()
-        self.executor.shutdown()
-        rclpy.shutdown(context=self.context)
-
-
-@pytest.fixture
-def graph():
-    g = Graph()
-    yield g
-    g.close()
-
-
-def _state(names, position, velocity=None):
-    msg = JointState(name=list(names), position=[float(v) for v in position])
-    if velocity is not None:
-        msg.velocity = [float(v) for v in velocity]
-    return msg
-
-
-def _overrides(**values):
-    return [Parameter(k, value=v) for k, v in values.items()]
+from graph_support import graph, joint_state_msg, NAMES, overrides  # noqa: F401
 
 
 def test_sim_arm_integrates_commands_and_freezes_a_locked_joint(graph, scenario_43):
-    arm = graph.add(SimArmNode(context=graph.context, parameter_overrides=_overrides(
+    arm = graph.add(SimArmNode(context=graph.context, parameter_overrides=overrides(
         scenario=str(CONFIG / 'scenario_4_3.yaml'), command_timeout_s=0.3)))
     states = graph.listen('joint_states', JointState, STREAM)
     graph.spin_until(lambda: states, what='joint_states')
@@ -96,7 +33,7 @@ def test_sim_arm_integrates_commands_and_freezes_a_locked_joint(graph, scenario_
     start = np.array(states[-1].position)
     t0 = time.monotonic()
     for _ in range(20):
-        commands.publish(_state([NAMES[k] for k in order], np.zeros(7), velocity[order]))
+        commands.publish(joint_state_msg([NAMES[k] for k in order], np.zeros(7), velocity[order]))
         graph.spin_for(0.05)
     elapsed = time.monotonic() - t0
     moved = np.array(states[-1].position) - start
@@ -106,7 +43,7 @@ def test_sim_arm_integrates_commands_and_freezes_a_locked_joint(graph, scenario_
     graph.spin_for(0.1)
     frozen = states[-1].position[2]
     for _ in range(6):
-        commands.publish(_state(NAMES, np.zeros(7), velocity))
+        commands.publish(joint_state_msg(NAMES, np.zeros(7), velocity))
         graph.spin_for(0.05)
     assert states[-1].position[2] == frozen and states[-1].velocity[2] == 0.0
     assert states[-1].position[0] > start[0]
@@ -117,7 +54,7 @@ def test_sim_arm_integrates_commands_and_freezes_a_locked_joint(graph, scenario_
 
 
 def test_fault_monitor_validates_and_latches_the_locked_set(graph):
-    graph.add(FaultMonitorNode(context=graph.context, parameter_overrides=_overrides(
+    graph.add(FaultMonitorNode(context=graph.context, parameter_overrides=overrides(
         arm=str(CONFIG / 'ssrms_arm.yaml'))))
     locked = graph.listen('planner/locked_joints', JointState, LATCHED)
     states = graph.probe.create_publisher(JointState, 'joint_states', STREAM)
@@ -127,7 +64,7 @@ def test_fault_monitor_validates_and_latches_the_locked_set(graph):
     q = np.linspace(-1, 1, 7)
     graph.spin_until(lambda: states.get_subscription_count() and lock.get_subscription_count(),
                      what='monitor subscriptions')
-    states.publish(_state(NAMES, q))
+    states.publish(joint_state_msg(NAMES, q))
     graph.spin_for(0.1)
     for bad in ('joint_99', '', 'JOINT_2'):
         lock.publish(String(data=bad))
@@ -145,7 +82,7 @@ def test_fault_monitor_validates_and_latches_the_locked_set(graph):
 
 
 def test_planner_tracks_and_switches_to_the_reduced_jacobian(graph, scenario_43):
-    graph.add(PlannerNode(context=graph.context, parameter_overrides=_overrides(
+    graph.add(PlannerNode(context=graph.context, parameter_overrides=overrides(
         scenario=str(CONFIG / 'scenario_4_3.yaml'), c_constant=-5e-4)))
     commands = graph.listen('joint_commands', JointState, STREAM)
     states = graph.probe.create_publisher(JointState, 'joint_states', STREAM)
@@ -155,7 +92,7 @@ def test_planner_tracks_and_switches_to_the_reduced_jacobian(graph, scenario_43)
     q = scenario_43.start_configuration
     order = [3, 1, 0, 2, 6, 5, 4]
     # A fixed configuration keeps arriving (names in another order than the arm's).
-    graph.probe.create_timer(0.02, lambda: states.publish(_state([NAMES[k] for k in order],
+    graph.probe.create_timer(0.02, lambda: states.publish(joint_state_msg([NAMES[k] for k in order],
                                                                   q[order])))
     graph.spin_until(lambda: len(commands) >= 50, timeout_s=10, what='50 commands')
     path = scenario_43.path()
