@@ -1,4 +1,9 @@
-"""Fault monitor: turns lock reports on ``fault/joint_lock`` into the planner's locked set."""
+"""Fault monitor: turns lock reports on ``fault/joint_lock`` into the planner's locked set.
+
+It also detects a lock with no report: a joint whose measured velocity stays near zero while
+its commanded velocity does not, for ``detection_ticks`` joint states in a row
+(:mod:`fault_tolerant_planner.core.lock_detector`).
+"""
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
@@ -6,11 +11,14 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from fault_tolerant_planner.core.arm_model import load_arm_model
+from fault_tolerant_planner.core.errors import ConfigError
+from fault_tolerant_planner.core.lock_detector import LockDetector
 from fault_tolerant_planner.nodes.conversions import (
     MessageError, diagnostics, joint_positions, joint_state)
 from fault_tolerant_planner.nodes.node_support import declare, run_node
 from fault_tolerant_planner.nodes.qos import (
-    EVENT, LATCHED, STREAM, TOPIC_DIAGNOSTICS, TOPIC_LOCK, TOPIC_LOCKED, TOPIC_STATES)
+    EVENT, LATCHED, STREAM, TOPIC_COMMANDS, TOPIC_DIAGNOSTICS, TOPIC_LOCK, TOPIC_LOCKED,
+    TOPIC_STATES)
 from fault_tolerant_planner.paths import config_file
 
 
@@ -25,7 +33,25 @@ class FaultMonitorNode(Node):
         super().__init__('fault_monitor', **node_options)
         arm_file = declare(self, 'arm', 'ssrms_arm.yaml',
                            'Arm model YAML (name in config/ or path)')
+        detect = declare(self, 'detect_locks', True,
+                         'Also detect locks from joint states and commands alone')
+        ticks = declare(self, 'detection_ticks', 5,
+                        'Joint states in a row with a stuck joint that make a detection',
+                        integer_range=(1, 1000))
+        stuck_speed = declare(self, 'stuck_speed', 1e-3,
+                              'Measured speed below which a joint is not moving, rad/s',
+                              floating_range=(1e-6, 1.0))
+        command_speed = declare(self, 'command_speed', 2e-3,
+                                'Commanded speed above which it should be moving, rad/s',
+                                floating_range=(2e-6, 2.0))
         self.joint_names = load_arm_model(config_file(arm_file)).joint_names
+        try:
+            self.detector = LockDetector(len(self.joint_names), ticks=ticks,
+                                         stuck_speed=stuck_speed,
+                                         command_speed=command_speed) if detect else None
+        except ValueError as exc:
+            raise ConfigError('parameter command_speed', str(exc)) from None
+        self.commanded = None
         self.latest_q = None
         self.locked: dict[str, float] = {}
         self.rejected = 0
@@ -34,16 +60,31 @@ class FaultMonitorNode(Node):
         self.diag_pub = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, 10)
         self.create_subscription(String, TOPIC_LOCK, self.on_lock, EVENT)
         self.create_subscription(JointState, TOPIC_STATES, self.on_state, STREAM)
+        self.create_subscription(JointState, TOPIC_COMMANDS, self.on_command, STREAM)
         self.create_timer(1.0, self.on_diagnostics)
         self.publish_locked()
 
     def on_state(self, msg: JointState) -> None:
         """Keep the latest measured configuration, for the lock angles."""
         try:
-            self.latest_q, _ = joint_positions(msg, self.joint_names)
+            self.latest_q, measured = joint_positions(msg, self.joint_names)
         except MessageError as exc:
             self.get_logger().warning(f'joint state rejected: {exc}',
                                       throttle_duration_sec=1.0)
+            return
+        if self.detector is None or measured is None or self.commanded is None:
+            return
+        known = {self.joint_names.index(j) for j in self.locked}
+        for k in self.detector.update(measured, self.commanded, known):
+            self.lock(self.joint_names[k], f'detected after {self.detector.ticks} joint '
+                      'states with no motion')
+
+    def on_command(self, msg: JointState) -> None:
+        """Keep the latest commanded velocities, for the detection."""
+        try:
+            _, self.commanded = joint_positions(msg, self.joint_names, need_velocity=True)
+        except MessageError:
+            self.commanded = None
 
     def on_lock(self, msg: String) -> None:
         """Validate a lock report and publish the new locked set."""
@@ -58,10 +99,14 @@ class FaultMonitorNode(Node):
             self.last_event = f'{name} already locked'
             self.get_logger().info(self.last_event)
             return
+        self.lock(name, 'reported on ' + TOPIC_LOCK)
+
+    def lock(self, name: str, how: str) -> None:
+        """Add ``name`` to the locked set with its latest angle and publish the set."""
         index = self.joint_names.index(name)
         angle = float(self.latest_q[index]) if self.latest_q is not None else float('nan')
         self.locked[name] = angle
-        self.last_event = f'{name} locked at {angle:.6f} rad'
+        self.last_event = f'{name} locked at {angle:.6f} rad ({how})'
         self.get_logger().warning(self.last_event)
         self.publish_locked()
         self.on_diagnostics()

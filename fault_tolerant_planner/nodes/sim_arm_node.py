@@ -33,6 +33,12 @@ class SimArmNode(Node):
         self.timeout_s = declare(self, 'command_timeout_s', 0.2,
                                  'Stop (zero velocity) if no command arrives for this long, s',
                                  floating_range=(0.01, 10.0))
+        self.noise_std = declare(self, 'velocity_noise_std', 0.0,
+                                 'Std. dev. of Gaussian noise on measured velocities, rad/s',
+                                 floating_range=(0.0, 1.0))
+        self.noise = np.random.default_rng(declare(self, 'noise_seed', 0,
+                                                   'Seed of the measurement noise',
+                                                   integer_range=(0, 2**31 - 1)))
         self.wait_for_subscribers = declare(
             self, 'wait_for_subscribers', 0,
             'Publish joint_states only once this many subscriptions have matched',
@@ -91,7 +97,9 @@ class SimArmNode(Node):
             if self.state_pub.get_subscription_count() < self.wait_for_subscribers:
                 return
             self.wait_for_subscribers = 0
-        self.state_pub.publish(joint_state(self.joint_names, self.q, velocity,
+        measured = velocity + (self.noise.normal(0.0, self.noise_std, velocity.shape)
+                               if self.noise_std > 0 else 0.0)
+        self.state_pub.publish(joint_state(self.joint_names, self.q, measured,
                                            self.get_clock().now().to_msg()))
 
     def on_diagnostics(self) -> None:
