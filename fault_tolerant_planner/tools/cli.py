@@ -135,7 +135,7 @@ def run_demo(args: argparse.Namespace) -> int:
         'demo_' + datetime.now(timezone.utc).strftime('%Y%m%dT%H%M%SZ')
         + ('_c0' if args.c0 else ''))
     result = run_demo(DemoOptions(scenario=args.scenario, lock=args.lock, at=args.at or 0.0,
-                                  c0=args.c0, out=out,
+                                  c0=args.c0, out=out, unreported=args.unreported,
                                   coefficient_file=Path(args.ck) if args.ck else None))
     (out / 'summary.json').write_text(json.dumps(result, indent=2))
     print(json.dumps(result, indent=2) if args.json else format_summary(result))
@@ -175,8 +175,12 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument('--c0', action='store_true', help='no compensation (c = 0)')
     demo.add_argument('--ck', help='c_k(t) file (default: precomputed into the output)')
     demo.add_argument('--out', help='output folder (default runs/demo_<UTC time>)')
+    demo.add_argument('--unreported', action='store_true',
+                      help='inject the lock into the arm only; the monitor must detect it')
     demo.add_argument('--json', action='store_true', help='print the summary as JSON')
     demo.set_defaults(run=run_demo)
+    from fault_tolerant_planner.tools.review import add_parser as add_review_parser
+    add_review_parser(sub)
     return parser
 
 

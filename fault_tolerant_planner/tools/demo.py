@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+HARDWARE_FAULT = 'hardware/fault'
 NODES = ('recorder_node', 'planner_node', 'fault_monitor_node', 'sim_arm_node')
 RECORDED = ('joint_commands', 'joint_states', 'fault/joint_lock', 'planner/locked_joints',
             'diagnostics', 'planner/desired_position', 'planner/actual_position')
@@ -32,6 +33,7 @@ class DemoOptions:
     out: Path
     coefficient_file: Path | None = None
     timeout_s: float = 120.0
+    unreported: bool = False
 
 
 def child_environment() -> dict:
@@ -41,11 +43,14 @@ def child_environment() -> dict:
     return env
 
 
-def start_node(executable: str, parameters: dict, log_dir: Path) -> subprocess.Popen:
+def start_node(executable: str, parameters: dict, log_dir: Path, *,
+               remaps: dict | None = None) -> subprocess.Popen:
     """Start ``python -m fault_tolerant_planner.nodes.<executable>`` in its own session."""
     args = [sys.executable, '-m', f'fault_tolerant_planner.nodes.{executable}', '--ros-args']
     for key, value in parameters.items():
         args += ['-p', f'{key}:={value}']
+    for source, target in (remaps or {}).items():
+        args += ['-r', f'{source}:={target}']
     log = open(log_dir / f'{executable}.log', 'wb')
     return subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT,
                             env=child_environment(), start_new_session=True)
@@ -93,7 +98,9 @@ def run_demo(options: DemoOptions) -> dict:
     node = Node('demo')
     witness = _Witness(node)
     commands = witness.messages['joint_commands']
-    lock_pub = node.create_publisher(String, 'fault/joint_lock', EVENT)
+    # Unreported: only the arm hears the fault; the monitor has to detect it.
+    fault_topic = HARDWARE_FAULT if options.unreported else 'fault/joint_lock'
+    lock_pub = node.create_publisher(String, fault_topic, EVENT)
     try:
         processes['recorder_node'] = start_node('recorder_node', {'output': str(bag)},
                                                 out / 'logs')
@@ -101,12 +108,13 @@ def run_demo(options: DemoOptions) -> dict:
         processes['fault_monitor_node'] = start_node(
             'fault_monitor_node', {'arm': str(scenario_arm_file(options.scenario))},
             out / 'logs')
-        _wait(node, lambda: _recorder_ready(node, ('joint_commands', 'fault/joint_lock',
+        _wait(node, lambda: _recorder_ready(node, ('joint_commands', fault_topic,
                                                    'planner/locked_joints', 'diagnostics')),
               options.timeout_s, processes, 'the recorder to subscribe to the graph')
         processes['sim_arm_node'] = start_node(
             'sim_arm_node', {'scenario': str(config_file(options.scenario)),
-                             'wait_for_subscribers': 4}, out / 'logs')
+                             'wait_for_subscribers': 4}, out / 'logs',
+            remaps={'fault/joint_lock': HARDWARE_FAULT} if options.unreported else None)
         _wait(node, lambda: len(commands) > 0, options.timeout_s, processes,
               'the first command')
         n_ticks = int(round(scenario.duration / scenario.control_interval))
@@ -114,6 +122,8 @@ def run_demo(options: DemoOptions) -> dict:
             lock_tick = int(round(options.at / scenario.control_interval))
             _wait(node, lambda: len(commands) > lock_tick, options.timeout_s, processes,
                   f'task time {options.at} s')
+            _wait(node, lambda: lock_pub.get_subscription_count() > 0, options.timeout_s,
+                  processes, 'a subscriber of the fault topic')
             lock_pub.publish(String(data=options.lock))
         _wait(node, lambda: len(commands) > n_ticks + 10, options.timeout_s, processes,
               'the end of the task')
@@ -233,7 +243,10 @@ def _summarise(scenario, options, bag, ck, codes) -> dict:
         predicted = simulate(scenario.arm, path, scenario.start_configuration, c,
                              locked=(scenario.arm.joint_index(options.lock),),
                              lock_step=summary.switch_tick)
+        lock_tick = int(round(options.at / scenario.control_interval))
         result.update({
+            'lock_tick': lock_tick, 'unreported': options.unreported,
+            'detection_delay_ticks': summary.switch_tick - lock_tick - 1,
             'switch_tick': summary.switch_tick,
             'switch_time_s': summary.switch_tick * scenario.control_interval,
             'jump_rad_s': summary.jump.tolist(), 'jump_norm_rad_s': summary.jump_norm,

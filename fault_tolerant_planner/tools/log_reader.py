@@ -1,10 +1,26 @@
-"""Read ROS 2 messages of chosen topics from an MCAP file or a rosbag2 folder."""
+"""Read ROS 2 messages of chosen topics from an MCAP file or a rosbag2 folder.
 
-from dataclasses import dataclass
+:func:`read_messages` needs a finished file; :func:`read_raw_log` reads any MCAP file up to
+where it was cut, and :func:`joint_series` turns a JointState topic into arrays.
+"""
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+import io
 from pathlib import Path
+import struct
 
+from mcap.exceptions import McapError
+from mcap.opcode import Opcode
 from mcap.reader import make_reader
+from mcap.records import Channel, Chunk, Message, Schema
+from mcap.stream_reader import breakup_chunk, StreamReader
+from mcap.well_known import MessageEncoding
+from mcap_ros2.decoder import DecoderFactory
+import numpy as np
 from rclpy.serialization import deserialize_message
+
+from fault_tolerant_planner.core.errors import PlannerError
 from fault_tolerant_planner.nodes.recorder_node import import_message_type
 
 
@@ -44,3 +60,234 @@ def read_messages(path: str | Path, topics: list[str] | None = None) -> list[Log
                                                              types[schema.name])))
     out.sort(key=lambda m: m.log_time_ns)
     return out
+
+
+# --- Tolerant reading: any rosbag2-layout MCAP, complete or cut short ----------------------
+
+MCAP_MAGIC = b'\x89MCAP0\r\n'
+RECORD_HEAD = struct.Struct('<BQ')
+SAME_CLOCK_S = 1.0   # header stamps within this of the log times are on the log's clock
+KNOWN_OPCODES = frozenset(int(o) for o in Opcode)
+
+
+class LogReadError(PlannerError, ValueError):
+    """A log cannot be read at all (not an MCAP file, nothing readable); one-line message."""
+
+
+@dataclass(frozen=True)
+class RawMessage:
+    """A message record still serialized: topic, log time (int ns) and CDR bytes."""
+
+    topic: str
+    log_time_ns: int
+    data: bytes
+
+
+@dataclass
+class RawLog:
+    """Every message of a log, undecoded, with the schemas and channels seen.
+
+    :ivar files: the MCAP files read.
+    :ivar topic_types: topic -> message type name (``pkg/msg/Type``).
+    :ivar messages: the message records in log-time order.
+    :ivar truncated: some file ended before its footer (a killed recording) or had a
+        corrupt record; the records before that point were read.
+    :ivar notes: one line per file that was cut, saying where.
+    """
+
+    files: list[Path]
+    topic_types: dict[str, str]
+    messages: list[RawMessage]
+    truncated: bool
+    notes: list[str]
+    _schemas: dict[str, Schema] = field(default_factory=dict, repr=False)
+    _decoders: dict[str, Callable[[bytes], object]] = field(default_factory=dict, repr=False)
+
+    def topics_of_type(self, type_name: str) -> list[str]:
+        """The topics whose message type is ``type_name``, sorted."""
+        return sorted(t for t, name in self.topic_types.items() if name == type_name)
+
+    def decode(self, topic: str) -> list[LoggedMessage]:
+        """Decode the messages of ``topic`` (none if the topic is absent), log-time order.
+
+        The installed message class is used when there is one, else a decoder built from the
+        schema recorded in the file (``mcap_ros2``).
+
+        :raises LogReadError: the type is neither installed nor described by a ros2msg schema.
+        """
+        if topic not in self.topic_types:
+            return []
+        decoder = self._decoders.get(topic)
+        if decoder is None:
+            decoder = self._decoders[topic] = self._decoder(topic)
+        return [LoggedMessage(m.topic, m.log_time_ns, decoder(m.data))
+                for m in self.messages if m.topic == topic]
+
+    def _decoder(self, topic: str) -> Callable[[bytes], object]:
+        type_name = self.topic_types[topic]
+        try:
+            message_type = import_message_type(type_name)
+            return lambda data: deserialize_message(data, message_type)
+        except ValueError:
+            pass
+        schema = self._schemas.get(topic)
+        decoder = None
+        if schema is not None:
+            try:
+                decoder = DecoderFactory().decoder_for(MessageEncoding.CDR, schema)
+            except McapError:
+                decoder = None
+        if decoder is None:
+            raise LogReadError(f'{topic}: type {type_name} is not installed and the log has '
+                               'no ros2msg schema for it')
+        return decoder
+
+
+def read_raw_log(path: str | Path) -> RawLog:
+    """Read every message record of an MCAP file or rosbag2 folder, tolerating a cut file.
+
+    Records are read one by one from the start; a file that ends inside a record, or before
+    its footer, is reported as truncated and what precedes is kept. ``metadata.yaml`` is not
+    needed.
+
+    :raises LogReadError: a file is not an MCAP file.
+    :raises OSError: the path cannot be read.
+    """
+    log = RawLog(files=mcap_files(path), topic_types={}, messages=[], truncated=False,
+                 notes=[])
+    for file in log.files:
+        _read_file(file, log)
+    log.messages.sort(key=lambda m: m.log_time_ns)
+    return log
+
+
+def _read_file(file: Path, log: RawLog) -> None:
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    size = file.stat().st_size
+    with open(file, 'rb') as stream:
+        if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+            raise LogReadError(f'{file} is not an MCAP file (no MCAP magic at its start)')
+        while True:
+            offset = stream.tell()
+            record = _next_record(stream)
+            if record is None:
+                log.truncated = True
+                log.notes.append(f'{file.name}: cut at byte {offset} of {size} '
+                                 '(no footer); the records before were read')
+                return
+            opcode, body = record
+            try:
+                records = _parse(opcode, body)
+            except (McapError, EOFError, struct.error, ValueError) as error:
+                log.truncated = True
+                log.notes.append(f'{file.name}: unreadable record at byte {offset} of {size} '
+                                 f'({error}); the records before were read')
+                return
+            for item in records:
+                _keep(item, schemas, channels, log)
+            if opcode == Opcode.FOOTER:
+                return
+
+
+def _next_record(stream) -> tuple[int, bytes] | None:
+    """The next record's opcode and whole bytes (head included), None at a cut or the end."""
+    head = stream.read(RECORD_HEAD.size)
+    if len(head) < RECORD_HEAD.size:
+        return None
+    opcode, length = RECORD_HEAD.unpack(head)
+    body = stream.read(length)
+    if len(body) < length:
+        return None
+    return opcode, head + body
+
+
+def _parse(opcode: int, record: bytes) -> list:
+    """The records of one complete top-level record (a chunk's contents for a chunk)."""
+    if opcode not in KNOWN_OPCODES:
+        return []
+    reader = StreamReader(io.BytesIO(record), skip_magic=True, emit_chunks=True)
+    item = next(iter(reader.records))
+    if isinstance(item, Chunk):
+        return breakup_chunk(item, validate_crc=True)
+    return [item]
+
+
+def _keep(item, schemas: dict, channels: dict, log: RawLog) -> None:
+    if isinstance(item, Schema):
+        schemas[item.id] = item
+    elif isinstance(item, Channel):
+        channels[item.id] = item
+        schema = schemas.get(item.schema_id)
+        if schema is not None:
+            log.topic_types.setdefault(item.topic, schema.name)
+            log._schemas.setdefault(item.topic, schema)
+    elif isinstance(item, Message) and item.channel_id in channels:
+        channel = channels[item.channel_id]
+        if channel.topic in log.topic_types:
+            log.messages.append(RawMessage(channel.topic, item.log_time, item.data))
+
+
+# --- JointState topics as arrays, joints matched by name --------------------------------
+
+
+@dataclass(frozen=True)
+class JointSeries:
+    """A JointState topic as arrays, columns in the order of ``names``.
+
+    :ivar time_ns: header stamps or log times (see :func:`use_stamps`), shape (K,), int ns.
+    :ivar log_time_ns: receive times, shape (K,), int ns.
+    :ivar position: shape (K, n), rad (NaN where a message lacks the joint).
+    :ivar velocity: shape (K, n), rad/s (NaN where a message has no velocities).
+    """
+
+    topic: str
+    names: tuple[str, ...]
+    time_ns: np.ndarray
+    log_time_ns: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+
+
+def stamp_ns(msg: object) -> int:
+    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+
+
+def use_stamps(messages: list[LoggedMessage]) -> bool:
+    """Header stamps if every one is set and on the clock of the log times, else log times."""
+    stamps = np.array([stamp_ns(m.message) for m in messages])
+    logs = np.array([m.log_time_ns for m in messages])
+    return bool(np.all(stamps > 0) and np.median(np.abs(logs - stamps)) * 1e-9 < SAME_CLOCK_S)
+
+
+def joint_series(messages: list[LoggedMessage], topic: str, joints: tuple[str, ...],
+                 use_stamps: bool) -> JointSeries:
+    """Arrays of a JointState topic with the columns of ``joints``, matched by name."""
+    position = np.full((len(messages), len(joints)), np.nan)
+    velocity = np.full_like(position, np.nan)
+    for row, logged in enumerate(messages):
+        msg = logged.message
+        names = list(msg.name)
+        for col, joint in enumerate(joints):
+            if joint not in names:
+                continue
+            k = names.index(joint)
+            if len(msg.position) == len(names):
+                position[row, col] = msg.position[k]
+            if len(msg.velocity) == len(names):
+                velocity[row, col] = msg.velocity[k]
+    log_times = np.array([m.log_time_ns for m in messages], dtype=np.int64)
+    times = (np.array([stamp_ns(m.message) for m in messages], dtype=np.int64)
+             if use_stamps else log_times)
+    order = np.argsort(times, kind='stable')
+    return JointSeries(topic, joints, times[order], log_times[order], position[order],
+                       velocity[order])
+
+
+def differentiate(series: JointSeries) -> JointSeries:
+    """The series with velocities from position differences (v_0 = v_1), rad/s."""
+    dt = np.diff(series.time_ns) * 1e-9
+    rates = np.diff(series.position, axis=0) / np.where(dt > 0, dt, np.nan)[:, None]
+    velocity = np.vstack([rates[:1], rates]) if len(rates) else series.velocity
+    return JointSeries(series.topic, series.names, series.time_ns, series.log_time_ns,
+                       series.position, velocity)

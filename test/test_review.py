@@ -1,0 +1,341 @@
+"""ftplanner review: the lock and its jumps read back from recorded runs, ours and foreign."""
+
+import csv
+import json
+import subprocess
+import sys
+
+import numpy as np
+from PIL import Image
+import pytest
+
+from fault_tolerant_planner.core.trajectory import simulate
+from fault_tolerant_planner.tools import log_reader
+from fault_tolerant_planner.tools.cli import main
+
+from conftest import CONFIG, ros_child_env, unique_domain_id
+from review_fixtures import (
+    by_name, decoded, LOCK_BEFORE_TICK_S, RECEIVE_DELAY_NS, write_foreign_mcap, write_plain_bag,
+    write_string_bag)
+
+JOINTS = tuple(f'joint_{i}' for i in range(1, 8))
+
+
+def review(argv: list[str], capsys) -> tuple[int, str, str]:
+    """Run ``ftplanner review ARGV`` in this process: exit code, stdout, stderr."""
+    code = main(['review', *argv])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def review_json(argv: list[str], capsys) -> dict:
+    code, out, err = review([*argv, '--json'], capsys)
+    assert code == 0, err
+    return json.loads(out)
+
+
+def raw_commanded_jump(bag) -> tuple[int, np.ndarray]:
+    """Switch index and jump from the raw commands: joint_2 zero from there on."""
+    commands = [m for _, m in decoded(bag, '/joint_commands')]
+    velocity = np.array([by_name(m, 'velocity', JOINTS) for m in commands])
+    switch = int(np.flatnonzero(velocity[:, 1] != 0.0)[-1] + 1)
+    return switch, velocity[switch] - velocity[switch - 1]
+
+
+def simulated_jump(folder, switch_tick: int, c0: bool, tmp_path) -> np.ndarray:
+    """``ftplanner simulate`` of the same lock step: qd_{f+1} - qd_f from its CSV, rad/s."""
+    out = tmp_path / f'sim_{switch_tick}_{c0}.csv'
+    extra = [] if c0 else ['--ck', str(folder / 'coefficient.yaml')]
+    assert main(['simulate', *extra, '--lock', 'joint_2', '--at', str(switch_tick * 0.05),
+                 '--csv', str(out)]) == 0
+    rows = np.array(list(csv.reader(out.open()))[1:], dtype=float)
+    qd = rows[:, 8:15]
+    return qd[switch_tick + 1] - qd[switch_tick]
+
+
+@pytest.mark.parametrize('name', ['compensated', 'c0'])
+def test_jump_agrees_with_raw_log_planner_and_simulate(name, demo_runs, capsys, tmp_path):
+    folder, summary = demo_runs[name]
+    figures = review_json([str(folder / 'bag')], capsys)
+    jump = figures['jump']
+    commanded = np.array(jump['commanded']['jump_rad_s'])
+    # Independent recomputation from the raw commands, read with mcap-ros2-support.
+    switch, raw = raw_commanded_jump(folder / 'bag')
+    assert figures['lock']['switch_tick'] == switch == summary['switch_tick']
+    np.testing.assert_allclose(commanded, raw, rtol=0, atol=1e-15)
+    # The planner's own: planner/velocity_jump and the norm in its diagnostics.
+    _, own = decoded(folder / 'bag', '/planner/velocity_jump')[0]
+    np.testing.assert_allclose(commanded, by_name(own, 'velocity', JOINTS), atol=1e-15)
+    assert jump['commanded']['norm_rad_s'] == pytest.approx(summary['jump_norm_rad_s'],
+                                                            rel=1e-12)
+    assert jump['planner']['diagnostics_norm_rad_s'] == pytest.approx(
+        np.linalg.norm(raw), rel=1e-12)
+    dt = figures['jump']['dt_s']
+    assert dt == pytest.approx(0.05, rel=0.02)
+    np.testing.assert_allclose(jump['commanded']['accel_rad_s2'], raw / dt, rtol=1e-12)
+    # The open-loop model of the same lock step: the norm and the large joints within 20 %.
+    predicted = simulated_jump(folder, switch, name == 'c0', tmp_path)
+    assert jump['commanded']['norm_rad_s'] == pytest.approx(np.linalg.norm(predicted),
+                                                            rel=0.2)
+    large = np.abs(predicted) >= 0.25 * np.linalg.norm(predicted)
+    assert large[1] and large.sum() >= 2
+    np.testing.assert_allclose(commanded[large], predicted[large], rtol=0.2)
+    # The sim arm integrates the commands: the measured jump is the commanded one, and
+    # the locked joint's measured velocity goes from its last value to zero.
+    measured = np.array(jump['measured']['jump_rad_s'])
+    assert np.linalg.norm(measured) == pytest.approx(np.linalg.norm(commanded), rel=0.2)
+    t_before, t_after = jump['measured_window_s']
+    assert t_before < figures['lock']['lock_message_time_s'] < t_after
+    commands = [m for _, m in decoded(folder / 'bag', '/joint_commands')]
+    sent = {by_name(m, 'velocity', JOINTS)[1] for m in commands[:switch]}
+    assert -measured[1] in sent and measured[1] != 0.0
+    states = [m for _, m in decoded(folder / 'bag', '/joint_states')]
+    stamps = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in states])
+    t0 = commands[0].header.stamp.sec + commands[0].header.stamp.nanosec * 1e-9
+    held = [by_name(m, 'velocity', JOINTS)[1] for m, t in zip(states, stamps - t0)
+            if t >= t_after]
+    assert held and set(held) == {0.0}
+
+
+def test_lock_latency_and_angle(demo_runs, capsys):
+    folder, _ = demo_runs['compensated']
+    figures = review_json([str(folder / 'bag')], capsys)
+    lock = figures['lock']
+    (lock_ns, lock_msg), = decoded(folder / 'bag', '/fault/joint_lock')
+    locked_ns, locked = decoded(folder / 'bag', '/planner/locked_joints')[-1]
+    commands = decoded(folder / 'bag', '/joint_commands')
+    switch_log_ns = commands[lock['switch_tick']][0]
+    assert lock['joint'] == lock_msg.data == 'joint_2'
+    assert lock['lock_angle_rad'] == {'joint_2': locked.position[0]}
+    assert lock['latency_lock_to_locked_joints_s'] == pytest.approx((locked_ns - lock_ns) * 1e-9)
+    assert lock['latency_lock_to_switch_s'] == pytest.approx((switch_log_ns - lock_ns) * 1e-9)
+    assert 0 < lock['latency_lock_to_locked_joints_s'] < lock['latency_lock_to_switch_s'] < 0.5
+    stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for _, m in commands]
+    assert lock['switch_time_s'] == pytest.approx(stamps[lock['switch_tick']] - stamps[0])
+
+
+def test_table_is_aligned_and_shows_the_figures(demo_runs, capsys):
+    folder, summary = demo_runs['compensated']
+    bag = str(folder / 'bag')
+    figures = review_json([bag], capsys)
+    code, text, err = review([bag], capsys)
+    assert code == 0 and err == ''
+    lines = text.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith('Velocity jump'))
+    table = lines[start + 1:start + 3 + len(JOINTS) + 1]
+    assert len({len(line) for line in table[2:]}) == 1       # right-aligned columns
+    for joint, line in zip(JOINTS, table[2:]):
+        cells = line.split()
+        assert cells[0] == joint
+        values = [float(v) for v in cells[1:]]
+        expected = [figures['jump'][k][f][JOINTS.index(joint)]
+                    for k in ('commanded', 'measured') for f in ('jump_rad_s', 'accel_rad_s2')]
+        np.testing.assert_allclose(values[:4], expected, rtol=1e-4, atol=1e-20)
+    norm_line = table[-1]
+    assert norm_line.split()[:3] == ['norm', '(eq.', '14)']
+    assert float(norm_line.split()[3]) == pytest.approx(summary['jump_norm_rad_s'], rel=1e-4)
+    assert 'command tick ' + str(summary['switch_tick']) in text
+    rates = next(line for line in lines if line.strip().startswith('/joint_commands'))
+    assert rates.split()[1] == str(summary['commands'])
+    assert float(rates.split()[3]) == pytest.approx(summary['mean_period_s'] * 1e3, abs=1e-3)
+    assert 'none exceeded' in text and 'complete' in lines[0]
+    # Deviations: the planner's topics agree with the demo's summary, FK with them (1 mm).
+    assert figures['deviation']['planner_max_m'] == pytest.approx(
+        summary['max_deviation_m'], abs=1e-3)
+    np.testing.assert_allclose(figures['deviation']['fk_max_m'],
+                               figures['deviation']['planner_max_m'], atol=1e-3)
+    # Topics with or without the leading '/' are the same topics.
+    assert review_json([bag, '--joint-states', 'joint_states', '--commands',
+                        '/joint_commands'], capsys)['jump'] == figures['jump']
+
+
+def test_compare_has_table_3_shape(demo_runs, capsys):
+    this, baseline = (str(demo_runs[k][0] / 'bag') for k in ('compensated', 'c0'))
+    both = review_json([this, '--compare', baseline], capsys)
+    one, other = (review_json([b], capsys) for b in (this, baseline))
+    assert both['run']['jump'] == one['jump'] and both['baseline']['jump'] == other['jump']
+    rows = both['comparison']['commanded']['joints']
+    assert [r['joint'] for r in rows] == list(JOINTS)
+    for k, row in enumerate(rows):
+        a = abs(one['jump']['commanded']['jump_rad_s'][k])
+        b = abs(other['jump']['commanded']['jump_rad_s'][k])
+        assert row['this_rad_s'] == a and row['baseline_rad_s'] == b
+        if b > 1e-12:
+            assert row['reduction'] == pytest.approx(1 - a / b)
+        else:
+            assert row['reduction'] is None
+    reduction = both['comparison']['commanded']['norm_reduction']
+    assert reduction == pytest.approx(1 - one['jump']['commanded']['norm_rad_s']
+                                      / other['jump']['commanded']['norm_rad_s'])
+    assert reduction >= 0.6
+    code, text, _ = review([this, '--compare', baseline], capsys)
+    assert code == 0
+    line = next(s for s in text.splitlines() if s.strip().startswith('joint_2'))
+    assert line.split()[-1] == f'{rows[1]["reduction"]:.2%}'
+    objective = next(s for s in text.splitlines() if s.strip().startswith('objective'))
+    assert objective.split()[-1] == f'{reduction:.2%}'
+    assert 'this: /joint_commands' in text and 'baseline: /joint_commands' in text
+
+
+def test_plots_are_written_and_non_trivial(demo_runs, tmp_path, capsys):
+    this, baseline = (str(demo_runs[k][0] / 'bag') for k in ('compensated', 'c0'))
+    out = tmp_path / 'plots'
+    code, _, err = review([this, '--compare', baseline, '--plots', str(out)], capsys)
+    assert code == 0
+    names = ['review_joint_velocities.png', 'review_joint_velocities_zoom.png',
+             'review_deviation.png', 'review_coefficient.png', 'review_jumps.png']
+    assert sorted(p.name for p in out.iterdir()) == sorted(names)
+    for name in names:
+        path = out / name
+        assert f'wrote {path}' in err
+        assert path.stat().st_size > 30_000, name
+        with Image.open(path) as image:
+            width, height = image.size
+            pixels = np.asarray(image.convert('L'), dtype=float)
+        assert width >= 900 and height >= 400, name
+        assert pixels.std() > 10 and len(np.unique(pixels)) > 50, name
+
+
+@pytest.fixture
+def foreign(tmp_path, scenario_43):
+    """An mcap-ros2-support file of a simulated lock of joint_2 at step 120."""
+    path = scenario_43.path()
+    run = simulate(scenario_43.arm, path, scenario_43.start_configuration, 0.0, locked=(1,),
+                   lock_step=120)
+    file = tmp_path / 'foreign.mcap'
+    write_foreign_mcap(file, run, scenario_43.arm.joint_names, lock_joint='joint_2')
+    return file, run
+
+
+def test_foreign_file_matches_the_simulated_run(foreign, capsys, monkeypatch):
+    file, run = foreign
+    figures = review_json([str(file), '--namespace', 'arm'], capsys)
+    assert figures['source']['truncated'] is False
+    assert figures['joints'] == list(JOINTS)       # names reversed in the messages
+    assert figures['lock']['switch_tick'] == run.lock_step
+    assert figures['lock']['lock_message_time_s'] == pytest.approx(
+        run.times[run.lock_step] - LOCK_BEFORE_TICK_S + RECEIVE_DELAY_NS * 1e-9)
+    for key in ('commanded', 'measured'):
+        np.testing.assert_allclose(figures['jump'][key]['jump_rad_s'], run.jump, atol=1e-12)
+    assert figures['commands']['nominal_period_s'] == pytest.approx(run.dt)
+    assert figures['commands']['missed_ticks'] == 0
+    assert figures['deviation']['planner_max_m'] is None
+    np.testing.assert_allclose(figures['deviation']['fk_max_m'], run.max_deviation,
+                               atol=2e-4)
+
+    # Decoding from the file's own schemas gives the same figures.
+    def not_installed(name):
+        raise ValueError(f'type {name} is not installed')
+    monkeypatch.setattr(log_reader, 'import_message_type', not_installed)
+    assert review_json([str(file), '--namespace', 'arm'], capsys) == figures
+
+
+def test_limits_of_another_arm_file(foreign, tmp_path, capsys):
+    file, run = foreign
+    arm = (CONFIG / 'ssrms_arm.yaml').read_text().replace('velocity_limit: 0.1 ',
+                                                          'velocity_limit: 0.03 ')
+    (tmp_path / 'slow_arm.yaml').write_text(arm)
+    figures = review_json([str(file), '--namespace', 'arm', '--arm',
+                           str(tmp_path / 'slow_arm.yaml')], capsys)
+    speed = np.abs(run.qd).max(axis=0)
+    np.testing.assert_allclose(figures['limits']['max_commanded_speed_rad_s'], speed,
+                               atol=1e-12)
+    exceeded = {line.split(':')[0] for line in figures['limits']['exceeded']
+                if 'commanded speed' in line}
+    assert exceeded == {JOINTS[k] for k in np.flatnonzero(speed > 0.03)} != set()
+    assert review_json([str(file), '--namespace', 'arm'], capsys)['limits']['exceeded'] == []
+
+
+def test_foreign_file_outside_the_namespace_has_no_lock(foreign, capsys):
+    file, run = foreign
+    figures = review_json([str(file), '--joint-states', '/arm/joint_states', '--commands',
+                           'arm/joint_commands'], capsys)
+    assert figures['lock'] is None and figures['jump'] is None
+    assert figures['commands']['count'] == len(run.times)
+    assert figures['joint_states']['nominal_period_s'] == pytest.approx(0.01)
+    code, text, _ = review([str(file), '--joint-states', '/arm/joint_states'], capsys)
+    assert code == 0 and 'Lock: none' in text and 'commands none' in text
+
+
+def test_bag_without_metadata_yaml(tmp_path, capsys):
+    bag = tmp_path / 'plain'
+    written = write_plain_bag(bag, ticks=60, period_s=0.05, dropped_tick=30,
+                              offset_m=np.array([0.002, -0.003, 0.0005]))
+    assert not (bag / 'metadata.yaml').exists()
+    figures = review_json([str(bag)], capsys)
+    periods = np.diff(written['command_stamps_ns']) * 1e-9
+    rate = figures['commands']
+    assert rate['count'] == 59 and rate['missed_ticks'] == 1
+    assert rate['mean_period_s'] == pytest.approx(periods.mean(), rel=1e-9)
+    assert rate['max_period_s'] == pytest.approx(0.1, rel=1e-6)
+    assert figures['lock'] is None and figures['limits'] is None
+    assert figures['joints'] == ['b', 'a']
+    np.testing.assert_allclose(figures['deviation']['planner_max_m'],
+                               np.abs(written['offsets_m']).max(axis=0), rtol=1e-9)
+    assert figures['deviation']['fk_max_m'] is None
+    code, text, _ = review([str(bag)], capsys)
+    assert code == 0 and 'Lock: none' in text and 'not checked' in text
+
+
+def test_truncated_recording_is_read_up_to_the_cut(demo_runs, tmp_path, capsys):
+    folder, summary = demo_runs['compensated']
+    data = next((folder / 'bag').glob('*.mcap')).read_bytes()
+    cut = tmp_path / 'cut.mcap'
+    cut.write_bytes(data[:int(len(data) * 0.8)])
+    figures = review_json([str(cut)], capsys)
+    assert figures['source']['truncated'] is True
+    assert 0 < figures['commands']['count'] < summary['commands']
+    np.testing.assert_allclose(figures['jump']['commanded']['jump_rad_s'],
+                               summary['jump_rad_s'], atol=1e-15)
+    code, text, _ = review([str(cut)], capsys)
+    assert code == 0 and 'TRUNCATED' in text.splitlines()[0]
+    assert 'cut.mcap: cut at byte' in text
+
+
+def _bad_inputs(tmp_path, foreign_file, demo_bag):
+    text = tmp_path / 'notes.mcap'
+    text.write_text('these are not the bytes of an MCAP file\n')
+    strings = tmp_path / 'strings'
+    write_string_bag(strings)
+    header_only = tmp_path / 'header_only.mcap'
+    header_only.write_bytes(next(demo_bag.glob('*.mcap')).read_bytes()[:300])
+    empty = tmp_path / 'empty'
+    empty.mkdir()
+    return {
+        'not an MCAP file': ([str(text)], 'is not an MCAP file'),
+        'truncated, nothing readable': ([str(header_only)], 'truncated'),
+        'no JointState topic': ([str(strings)], 'no sensor_msgs/msg/JointState topic'),
+        'unknown topic': ([str(foreign_file), '--joint-states', 'nope'],
+                          'topic /nope is not in the log'),
+        'unknown commands topic': ([str(demo_bag), '--commands', '/arm/cmd'],
+                                   'topic /arm/cmd is not in the log'),
+        'wrong type': ([str(demo_bag), '--joint-states', 'fault/joint_lock'],
+                       'is std_msgs/msg/String, not sensor_msgs/msg/JointState'),
+        'default topic absent': ([str(foreign_file)], '/arm/joint_states'),
+        'no such path': ([str(tmp_path / 'missing')], 'no such file or folder'),
+        'folder without mcap': ([str(empty)], 'no .mcap file'),
+    }
+
+
+CASES = ['not an MCAP file', 'truncated, nothing readable', 'no JointState topic',
+         'unknown topic', 'unknown commands topic', 'wrong type', 'default topic absent',
+         'no such path', 'folder without mcap']
+
+
+@pytest.mark.parametrize('case', CASES)
+def test_bad_input_exits_2_with_one_line(case, tmp_path, foreign, demo_runs, capsys):
+    argv, message = _bad_inputs(tmp_path, foreign[0], demo_runs['compensated'][0] / 'bag')[case]
+    code, out, err = review(argv, capsys)
+    assert code == 2 and out == ''
+    assert err.startswith('ftplanner review: error: ') and len(err.splitlines()) == 1
+    assert message in err
+
+
+def test_exit_code_of_the_command(tmp_path):
+    text = tmp_path / 'notes.mcap'
+    text.write_text('not mcap\n')
+    done = subprocess.run([sys.executable, '-m', 'fault_tolerant_planner', 'review',
+                           str(text)], capture_output=True, text=True,
+                          env=ros_child_env(unique_domain_id()), timeout=60)
+    assert done.returncode == 2 and done.stdout == ''
+    assert len(done.stderr.strip().splitlines()) == 1 and 'not an MCAP file' in done.stderr
