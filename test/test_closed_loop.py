@@ -37,12 +37,13 @@ def test_lock_switch_jump_and_deviation(demo_runs, scenario_43):
 
 
 def test_every_published_message_is_in_the_bag(demo_runs):
+    # Each node prints what it published at exit; the demo adds its one lock message.
     for name in ('compensated', 'c0'):
         _, summary = demo_runs[name]
-        for topic, count in summary['witness_counts'].items():
-            assert summary['message_counts'].get(topic) == count, (topic, summary[
-                'witness_not_in_bag'])
-        assert summary['message_counts']['/fault/joint_lock'] == 1
+        published = summary['published_counts']
+        assert published['/joint_commands'] == summary['commands']
+        assert summary['message_counts'] == published
+        assert published['/fault/joint_lock'] == 1 and published['/joint_states'] > 1000
 
 
 def test_bag_opens_with_rosbags_and_mcap_ros2(demo_runs):

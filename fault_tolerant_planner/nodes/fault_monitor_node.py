@@ -15,7 +15,7 @@ from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.lock_detector import LockDetector
 from fault_tolerant_planner.nodes.conversions import (
     MessageError, diagnostics, joint_positions, joint_state)
-from fault_tolerant_planner.nodes.node_support import declare, run_node
+from fault_tolerant_planner.nodes.node_support import counting_publisher, declare, run_node
 from fault_tolerant_planner.nodes.qos import (
     EVENT, LATCHED, STREAM, TOPIC_COMMANDS, TOPIC_DIAGNOSTICS, TOPIC_LOCK, TOPIC_LOCKED,
     TOPIC_STATES)
@@ -56,8 +56,9 @@ class FaultMonitorNode(Node):
         self.locked: dict[str, float] = {}
         self.rejected = 0
         self.last_event = 'no lock reported'
-        self.locked_pub = self.create_publisher(JointState, TOPIC_LOCKED, LATCHED)
-        self.diag_pub = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, 10)
+        self.locked_pub = counting_publisher(self, JointState, TOPIC_LOCKED, LATCHED)
+        self.diag_pub = counting_publisher(self, DiagnosticArray, TOPIC_DIAGNOSTICS, 10,
+                                           when_subscribed=True)
         self.create_subscription(String, TOPIC_LOCK, self.on_lock, EVENT)
         self.create_subscription(JointState, TOPIC_STATES, self.on_state, STREAM)
         self.create_subscription(JointState, TOPIC_COMMANDS, self.on_command, STREAM)

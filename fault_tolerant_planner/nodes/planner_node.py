@@ -15,7 +15,7 @@ from fault_tolerant_planner.core.online_planner import (
 from fault_tolerant_planner.core.scenario import load_scenario
 from fault_tolerant_planner.nodes.conversions import (
     MessageError, diagnostics, joint_positions, joint_state, point_stamped)
-from fault_tolerant_planner.nodes.node_support import declare, run_node
+from fault_tolerant_planner.nodes.node_support import counting_publisher, declare, run_node
 from fault_tolerant_planner.nodes.qos import (
     LATCHED, STREAM, TOPIC_ACTUAL, TOPIC_COEFFICIENT, TOPIC_COMMANDS, TOPIC_DESIRED,
     TOPIC_DIAGNOSTICS, TOPIC_JUMP, TOPIC_LOCKED, TOPIC_STATES)
@@ -70,12 +70,13 @@ class PlannerNode(Node):
         self.last = None
         self.last_mode = None
         self.last_jump = None
-        self.command_pub = self.create_publisher(JointState, TOPIC_COMMANDS, STREAM)
-        self.desired_pub = self.create_publisher(PointStamped, TOPIC_DESIRED, 10)
-        self.actual_pub = self.create_publisher(PointStamped, TOPIC_ACTUAL, 10)
-        self.c_pub = self.create_publisher(Float64, TOPIC_COEFFICIENT, 10)
-        self.jump_pub = self.create_publisher(JointState, TOPIC_JUMP, LATCHED)
-        self.diag_pub = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, 10)
+        self.command_pub = counting_publisher(self, JointState, TOPIC_COMMANDS, STREAM)
+        self.desired_pub = counting_publisher(self, PointStamped, TOPIC_DESIRED, 10)
+        self.actual_pub = counting_publisher(self, PointStamped, TOPIC_ACTUAL, 10)
+        self.c_pub = counting_publisher(self, Float64, TOPIC_COEFFICIENT, 10)
+        self.jump_pub = counting_publisher(self, JointState, TOPIC_JUMP, LATCHED)
+        self.diag_pub = counting_publisher(self, DiagnosticArray, TOPIC_DIAGNOSTICS, 10,
+                                           when_subscribed=True)
         self.create_subscription(JointState, TOPIC_STATES, self.on_state, STREAM)
         self.create_subscription(JointState, TOPIC_LOCKED, self.on_locked, LATCHED)
         self.create_timer(1.0 / self.rate_hz, self.on_tick)

@@ -11,7 +11,7 @@ from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.scenario import load_scenario
 from fault_tolerant_planner.nodes.conversions import (
     MessageError, diagnostics, joint_positions, joint_state)
-from fault_tolerant_planner.nodes.node_support import declare, run_node
+from fault_tolerant_planner.nodes.node_support import counting_publisher, declare, run_node
 from fault_tolerant_planner.nodes.qos import (
     EVENT, STREAM, TOPIC_COMMANDS, TOPIC_DIAGNOSTICS, TOPIC_LOCK, TOPIC_STATES)
 from fault_tolerant_planner.paths import config_file
@@ -52,8 +52,9 @@ class SimArmNode(Node):
         self.locked: set[int] = set()
         self.last_command_ns: int | None = None
         self.rejected = 0
-        self.state_pub = self.create_publisher(JointState, TOPIC_STATES, STREAM)
-        self.diag_pub = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, 10)
+        self.state_pub = counting_publisher(self, JointState, TOPIC_STATES, STREAM)
+        self.diag_pub = counting_publisher(self, DiagnosticArray, TOPIC_DIAGNOSTICS, 10,
+                                           when_subscribed=True)
         self.create_subscription(JointState, TOPIC_COMMANDS, self.on_command, STREAM)
         self.create_subscription(String, TOPIC_LOCK, self.on_lock, EVENT)
         self.create_timer(1.0 / self.rate_hz, self.on_step)

@@ -6,6 +6,7 @@ in its own process group), waits until they see each other, publishes the lock o
 node with SIGINT, and summarises the recording.
 """
 
+import json
 import os
 import signal
 import subprocess
@@ -18,8 +19,8 @@ import numpy as np
 
 HARDWARE_FAULT = 'hardware/fault'
 NODES = ('recorder_node', 'planner_node', 'fault_monitor_node', 'sim_arm_node')
-RECORDED = ('joint_commands', 'joint_states', 'fault/joint_lock', 'planner/locked_joints',
-            'diagnostics', 'planner/desired_position', 'planner/actual_position')
+PLANNER_TOPICS = ('joint_commands', 'planner/desired_position', 'planner/actual_position',
+                  'planner/coefficient', 'planner/velocity_jump')
 
 
 @dataclass
@@ -76,7 +77,7 @@ def run_demo(options: DemoOptions) -> dict:
     from std_msgs.msg import String
 
     from fault_tolerant_planner.core.scenario import load_scenario
-    from fault_tolerant_planner.nodes.qos import EVENT
+    from fault_tolerant_planner.nodes.qos import EVENT, STREAM
     from fault_tolerant_planner.paths import config_file
 
     scenario = load_scenario(config_file(options.scenario))
@@ -96,8 +97,8 @@ def run_demo(options: DemoOptions) -> dict:
     processes = {}
     rclpy.init()
     node = Node('demo')
-    witness = _Witness(node)
-    commands = witness.messages['joint_commands']
+    commands = []
+    node.create_subscription(JointState, 'joint_commands', commands.append, STREAM)
     # Unreported: only the arm hears the fault; the monitor has to detect it.
     fault_topic = HARDWARE_FAULT if options.unreported else 'fault/joint_lock'
     lock_pub = node.create_publisher(String, fault_topic, EVENT)
@@ -108,12 +109,12 @@ def run_demo(options: DemoOptions) -> dict:
         processes['fault_monitor_node'] = start_node(
             'fault_monitor_node', {'arm': str(scenario_arm_file(options.scenario))},
             out / 'logs')
-        _wait(node, lambda: _recorder_ready(node, ('joint_commands', fault_topic,
-                                                   'planner/locked_joints', 'diagnostics')),
+        _wait(node, lambda: _recorder_ready(node, PLANNER_TOPICS + (
+            fault_topic, 'planner/locked_joints', 'diagnostics')),
               options.timeout_s, processes, 'the recorder to subscribe to the graph')
         processes['sim_arm_node'] = start_node(
             'sim_arm_node', {'scenario': str(config_file(options.scenario)),
-                             'wait_for_subscribers': 4}, out / 'logs',
+                             'wait_for_subscribers': 3}, out / 'logs',
             remaps={'fault/joint_lock': HARDWARE_FAULT} if options.unreported else None)
         _wait(node, lambda: len(commands) > 0, options.timeout_s, processes,
               'the first command')
@@ -132,44 +133,27 @@ def run_demo(options: DemoOptions) -> dict:
         node.destroy_node()
         rclpy.try_shutdown()
     result = _summarise(scenario, options, bag, ck, codes)
-    result['witness_counts'] = {f'/{topic}': len(msgs) for topic, msgs in
-                                witness.messages.items()}
-    result['witness_not_in_bag'] = _not_in_bag(witness.messages['joint_states'], bag)
+    published = published_counts(out / 'logs')
+    if options.lock is not None:
+        published[f'/{fault_topic}'] = published.get(f'/{fault_topic}', 0) + 1
+    result['published_counts'] = published
     return result
 
 
-def _not_in_bag(witnessed: list, bag: Path) -> list[int]:
-    """Indices of witnessed joint states whose stamp is missing from the bag."""
-    from fault_tolerant_planner.tools.log_reader import read_messages
-    stamps = {(m.message.header.stamp.sec, m.message.header.stamp.nanosec)
-              for m in read_messages(bag, ['/joint_states'])}
-    return [k for k, m in enumerate(witnessed)
-            if (m.header.stamp.sec, m.header.stamp.nanosec) not in stamps]
-
-
-class _Witness:
-    """Independent subscriptions that count what the nodes publish."""
-
-    def __init__(self, node) -> None:
-        from diagnostic_msgs.msg import DiagnosticArray
-        from geometry_msgs.msg import PointStamped
-        from sensor_msgs.msg import JointState
-        from std_msgs.msg import String
-
-        from fault_tolerant_planner.nodes.qos import EVENT, LATCHED, STREAM
-        types = {'joint_commands': (JointState, STREAM), 'joint_states': (JointState, STREAM),
-                 'fault/joint_lock': (String, EVENT),
-                 'planner/locked_joints': (JointState, LATCHED),
-                 'diagnostics': (DiagnosticArray, 100),
-                 'planner/desired_position': (PointStamped, 100),
-                 'planner/actual_position': (PointStamped, 100)}
-        self.messages = {topic: [] for topic in types}
-        for topic, (msg_type, qos) in types.items():
-            node.create_subscription(msg_type, topic, self.messages[topic].append, qos)
+def published_counts(log_dir: Path) -> dict[str, int]:
+    """Messages each node says it published (its last log line), summed per topic."""
+    from fault_tolerant_planner.nodes.node_support import PUBLISHED_PREFIX
+    totals: dict[str, int] = {}
+    for log in sorted(log_dir.glob('*.log')):
+        for line in log.read_text(errors='replace').splitlines():
+            if line.startswith(PUBLISHED_PREFIX):
+                for topic, count in json.loads(line[len(PUBLISHED_PREFIX):]).items():
+                    totals[topic] = totals.get(topic, 0) + count
+    return totals
 
 
 def _stop_all(node, processes: dict) -> dict:
-    """Stop the nodes (recorder last) while the witness keeps spinning."""
+    """Stop the nodes, the recorder last, so it records everything they published."""
     import rclpy
     codes = {}
     others = [n for n in processes if n != 'recorder_node']
