@@ -5,6 +5,7 @@ planner:
     scenario: scenario_4_3.yaml
     coefficient_file: ck_scenario_4_3_joint_2.yaml   # written by `ftplanner precompute`
     rate_hz: 20.0                                    # Hz; the scenario's 1 / control_interval
+    feedback_gain: 5.0                               # 1/s; 0 = open loop as in the paper
     frame_id: base
 sim_arm:
   ros__parameters:

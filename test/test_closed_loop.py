@@ -8,7 +8,7 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
 from fault_tolerant_planner.core.coefficient_file import load_coefficient_file
-from fault_tolerant_planner.core.trajectory import simulate
+from fault_tolerant_planner.core.delayed_lock import simulate_loop
 
 
 def test_commands_at_20_hz_and_clean_exit(demo_runs):
@@ -22,15 +22,19 @@ def test_lock_switch_jump_and_deviation(demo_runs, scenario_43):
     folder, summary = demo_runs['compensated']
     _, c0 = demo_runs['c0']
     assert summary['locked_joint_zero_after_switch']
-    # The lock is published after the command of t = 6.0 s; the planner switches next tick.
-    assert summary['switch_time_s'] in (pytest.approx(6.05), pytest.approx(6.10))
+    # The lock is published after the command of t = 6.0 s; the planner switches next tick
+    # (or, on a loaded machine, one later).
+    assert summary['lock_tick'] == 120 and 1 <= summary['switch_delay_ticks'] <= 2
     assert max(summary['max_deviation_m']) <= 0.01
-    # Independent prediction: the open-loop model of the same lock step.
+    # Independent prediction: the step-by-step model with the lock at the lock tick, the
+    # switch when the planner made it, and the planner's feedback gain.
     path = scenario_43.path()
     c = load_coefficient_file(folder / 'coefficient.yaml', scenario=scenario_43).function(
         path.times)
-    predicted = simulate(scenario_43.arm, path, scenario_43.start_configuration, c,
-                         locked=(1,), lock_step=summary['switch_tick'])
+    predicted = simulate_loop(scenario_43.arm, path, scenario_43.start_configuration, c,
+                              locked=(1,), lock_step=summary['lock_tick'],
+                              delay_steps=summary['switch_delay_ticks'],
+                              gain=summary['feedback_gain'])
     assert summary['jump_norm_rad_s'] == pytest.approx(np.linalg.norm(predicted.jump),
                                                        rel=0.2)
     assert c0['jump_norm_rad_s'] >= 3 * summary['jump_norm_rad_s']

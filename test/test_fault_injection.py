@@ -44,7 +44,7 @@ def _status(diagnostics, name):
 
 def test_bad_joint_states_never_reach_the_command(graph, scenario_43):
     graph.add(PlannerNode(context=graph.context, parameter_overrides=overrides(
-        scenario=SCENARIO, c_constant=-5e-4)))
+        scenario=SCENARIO, c_constant=-5e-4, feedback_gain=0.0)))
     commands = graph.listen('joint_commands', JointState, STREAM)
     diagnostics = graph.listen('diagnostics', DiagnosticArray, 10)
     states = graph.probe.create_publisher(JointState, 'joint_states', STREAM)

@@ -42,12 +42,18 @@ def raw_commanded_jump(bag) -> tuple[int, np.ndarray]:
     return switch, velocity[switch] - velocity[switch - 1]
 
 
-def simulated_jump(folder, switch_tick: int, c0: bool, tmp_path) -> np.ndarray:
-    """``ftplanner simulate`` of the same lock step: qd_{f+1} - qd_f from its CSV, rad/s."""
+def simulated_jump(folder, switch_tick: int, c0: bool, tmp_path, summary) -> np.ndarray:
+    """``ftplanner simulate`` of the same lock: qd_{f+1} - qd_f at the switch from its CSV.
+
+    The lock is at the demo's lock tick, the switch when the planner made it, with the
+    planner's feedback gain (rad/s).
+    """
     out = tmp_path / f'sim_{switch_tick}_{c0}.csv'
     extra = [] if c0 else ['--ck', str(folder / 'coefficient.yaml')]
-    assert main(['simulate', *extra, '--lock', 'joint_2', '--at', str(switch_tick * 0.05),
-                 '--csv', str(out)]) == 0
+    lock_tick = summary['lock_tick']
+    assert main(['simulate', *extra, '--lock', 'joint_2', '--at', str(lock_tick * 0.05),
+                 '--switch-delay', str(switch_tick - lock_tick), '--feedback-gain',
+                 str(summary['feedback_gain']), '--csv', str(out)]) == 0
     rows = np.array(list(csv.reader(out.open()))[1:], dtype=float)
     qd = rows[:, 8:15]
     return qd[switch_tick + 1] - qd[switch_tick]
@@ -74,7 +80,7 @@ def test_jump_agrees_with_raw_log_planner_and_simulate(name, demo_runs, capsys, 
     assert dt == pytest.approx(0.05, rel=0.02)
     np.testing.assert_allclose(jump['commanded']['accel_rad_s2'], raw / dt, rtol=1e-12)
     # The open-loop model of the same lock step: the norm and the large joints within 20 %.
-    predicted = simulated_jump(folder, switch, name == 'c0', tmp_path)
+    predicted = simulated_jump(folder, switch, name == 'c0', tmp_path, summary)
     assert jump['commanded']['norm_rad_s'] == pytest.approx(np.linalg.norm(predicted),
                                                             rel=0.2)
     large = np.abs(predicted) >= 0.25 * np.linalg.norm(predicted)

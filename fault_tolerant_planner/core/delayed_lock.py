@@ -1,11 +1,12 @@
-"""A lock the planner learns of late: the joint freezes at t_f, the switch comes d steps later.
+"""Step-by-step model of the closed loop: a late switch and task-space feedback.
 
-Until step f + d the planner still commands every joint with the full Jacobian (eq. 18, first
-line); from step f on the locked joint does not move whatever it is commanded, so the
-end-effector leaves the path by ^kJ's missing column; from step f + d the reduced Jacobian
-takes over (eq. 18, second line). With d = 0 this is the run of :func:`trajectory.simulate`.
-This is the paper's "time delay problem" made measurable: what a detection delay costs in
-jump and in end-effector deviation.
+The joint freezes at step f (t_f = f dt): from the command computed at q_f on, it does not
+move whatever it is commanded. The planner learns of it ``delay_steps`` later: until step
+f + d it still commands every joint with the full Jacobian (eq. 18, first line), so the
+end-effector leaves the path by the locked joint's missing motion (eq. 5-6); from step f + d
+the reduced Jacobian takes over (eq. 18, second line). Optionally the commanded task velocity
+carries feedback, xd_d + K (x_d - p_e) (see :mod:`feedback`). With d = 0 and K = 0 this is the
+run of :func:`trajectory.simulate`. This is the paper's "time delay problem" made measurable.
 """
 
 from dataclasses import dataclass
@@ -14,54 +15,82 @@ import numpy as np
 
 from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.joint_lock import healthy_mask
-from fault_tolerant_planner.core.kinematics import forward_kinematics
 from fault_tolerant_planner.core.path import TaskPath
 from fault_tolerant_planner.core.resolved_rate import rate_terms
 
 
 @dataclass(frozen=True)
-class DelayedLockRun:
-    """One run with a late switch.
+class LoopRun:
+    """One run of the step-by-step model.
 
-    :ivar commanded: commands qd_0..qd_{N+1}, shape (N + 2, n), rad/s.
+    :ivar times: t_s, shape (N + 1,), s.
+    :ivar q: q_s, shape (N + 1, n), rad.
+    :ivar qd: commands qd_0..qd_{N+1}, shape (N + 2, n), rad/s (qd_{N+1}: the hold, 0).
     :ivar applied: what the joints did (locked joint 0 from the lock on), same shape, rad/s.
-    :ivar switch_jump: commanded step at the switch, shape (n,), rad/s.
-    :ivar lock_jump: step of the applied velocity at the lock, shape (n,), rad/s.
-    :ivar max_deviation: max |p_e - x_d| per axis, shape (3,), m.
+    :ivar position: p_e(q_s), shape (N + 1, 3), m.
+    :ivar deviation: p_e(q_s) - x_d(t_s), shape (N + 1, 3), m.
+    :ivar lock_step: f or None.  :ivar switch_step: f + d or None.
     """
 
-    commanded: np.ndarray
+    times: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
     applied: np.ndarray
-    switch_jump: np.ndarray
-    lock_jump: np.ndarray
-    max_deviation: np.ndarray
+    position: np.ndarray
+    deviation: np.ndarray
+    lock_step: int | None
+    switch_step: int | None
+
+    @property
+    def jump(self) -> np.ndarray:
+        """Commanded step at the switch, ~qd_{f+d+1} - qd_{f+d}, shape (n,), rad/s."""
+        if self.switch_step is None:
+            raise ValueError('lock-free run has no jump')
+        return self.qd[self.switch_step + 1] - self.qd[self.switch_step]
+
+    @property
+    def lock_jump(self) -> np.ndarray:
+        """Step of the applied velocity at the lock, shape (n,), rad/s."""
+        return self.applied[self.lock_step + 1] - self.applied[self.lock_step]
+
+    @property
+    def max_deviation(self) -> np.ndarray:
+        """max |p_e - x_d| per axis, shape (3,), m."""
+        return np.abs(self.deviation).max(axis=0)
 
 
-def simulate_delayed_switch(model: ArmModel, path: TaskPath, q0: np.ndarray,
-                            c_of_t: np.ndarray, locked: tuple[int, ...], lock_step: int,
-                            delay_steps: int) -> DelayedLockRun:
-    """Run the task with the lock at step ``lock_step`` and the switch ``delay_steps`` later.
+def simulate_loop(model: ArmModel, path: TaskPath, q0: np.ndarray, c_of_t: np.ndarray, *,
+                  locked: tuple[int, ...] = (), lock_step: int | None = None,
+                  delay_steps: int = 0, gain: float = 0.0) -> LoopRun:
+    """Run the task one step at a time (eq. 18-19) with a late switch and feedback.
 
     :param c_of_t: c at each step, shape (N + 1,), rad^2/(m^3 s).
+    :param locked: joints that lock at ``lock_step``.
+    :param delay_steps: d, control intervals between the lock and the planner's switch.
+    :param gain: K of the task-space feedback, 1/s (0: open loop, as the paper).
     """
     n_steps, n = path.n_steps, model.n_joints
-    switch = lock_step + delay_steps
-    if not 0 <= lock_step <= switch <= n_steps:
+    switch = None if lock_step is None else lock_step + delay_steps
+    if lock_step is not None and not 0 <= lock_step <= switch <= n_steps:
         raise ValueError('need 0 <= lock_step <= lock_step + delay_steps <= N')
     all_joints, reduced = healthy_mask(n), healthy_mask(n, locked)
     q = np.array(q0, dtype=float)
-    commanded, applied = np.zeros((n_steps + 2, n)), np.zeros((n_steps + 2, n))
-    qs = [q.copy()]
-    for s in range(n_steps):
-        mask = reduced if s >= switch else all_joints
-        command = rate_terms(model, q, path.velocity[s], mask).command(c_of_t[s])
-        commanded[s + 1] = command
-        applied[s + 1] = np.where(reduced, command, 0.0) if s >= lock_step else command
+    qd, applied = np.zeros((n_steps + 2, n)), np.zeros((n_steps + 2, n))
+    qs, position = np.empty((n_steps + 1, n)), np.empty((n_steps + 1, 3))
+    for s in range(n_steps + 1):
+        switched = switch is not None and s >= switch
+        mask = reduced if switched else all_joints
+        frozen = lock_step is not None and s >= lock_step
+        probe = rate_terms(model, q, np.zeros(3), mask)
+        qs[s], position[s] = q, probe.position
+        if s == n_steps:
+            if lock_step == n_steps:
+                applied[s + 1] = 0.0
+            break                                        # the hold after the task is zero
+        xd = path.velocity[s] + gain * (path.position[s] - probe.position)
+        qd[s + 1] = rate_terms(model, q, xd, mask).command(c_of_t[s])
+        applied[s + 1] = np.where(reduced, qd[s + 1], 0.0) if frozen else qd[s + 1]
         q = q + applied[s + 1] * path.dt
-        qs.append(q.copy())
-    deviation = forward_kinematics(model, np.array(qs)) - path.position
-    return DelayedLockRun(
-        commanded=commanded, applied=applied,
-        switch_jump=commanded[switch + 1] - commanded[switch],
-        lock_jump=applied[lock_step + 1] - applied[lock_step],
-        max_deviation=np.abs(deviation).max(axis=0))
+    return LoopRun(times=path.times, q=qs, qd=qd, applied=applied, position=position,
+                   deviation=position - path.position, lock_step=lock_step,
+                   switch_step=switch)

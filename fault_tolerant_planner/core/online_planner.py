@@ -65,10 +65,19 @@ class OnlinePlanner:
     """Stateful tick-by-tick planner over the core (no ROS)."""
 
     def __init__(self, model: ArmModel, path: TaskPath, coefficient: Callable[[float], float],
-                 *, period_s: float, safety: SafetySettings = SafetySettings()) -> None:
-        """Plan ``path`` for ``model`` with c = coefficient(t), one tick every ``period_s``."""
+                 *, period_s: float, safety: SafetySettings = SafetySettings(),
+                 feedback_gain: float = 0.0) -> None:
+        """Plan ``path`` for ``model`` with c = coefficient(t), one tick every ``period_s``.
+
+        :param feedback_gain: K of xd_cmd = xd_d + K (x_d - p_e), 1/s (0: the paper's open
+            loop; see :mod:`feedback`).
+        """
         if not period_s > 0:
             raise ValueError(f'period_s must be > 0, got {period_s}')
+        if not 0 <= feedback_gain < 2 / period_s:
+            raise ValueError(f'feedback_gain must be in [0, {2 / period_s}) 1/s, got '
+                             f'{feedback_gain}')
+        self.feedback_gain = float(feedback_gain)
         self.model, self.path, self.coefficient = model, path, coefficient
         self.period_s = float(period_s)
         self.safety = safety
@@ -95,11 +104,16 @@ class OnlinePlanner:
         return self._finish(tick, np.asarray(q, dtype=float), np.zeros(self.model.n_joints),
                             0.0, STALE, reason=reason)
 
-    def step(self, tick: int, q: np.ndarray) -> Command:
-        """Compute the command of tick ``tick`` from the measured joint angles ``q`` (rad)."""
+    def step(self, tick: int, q: np.ndarray, *, measurement_age_s: float = 0.0) -> Command:
+        """Compute the command of tick ``tick`` from the measured joint angles ``q`` (rad).
+
+        :param measurement_age_s: how long ago ``q`` was measured, s; the feedback compares
+            p_e(q) with the desired position of that instant, not of the tick.
+        """
         t = tick * self.period_s
         q = np.asarray(q, dtype=float)
         _, xd = self.path.at(t)
+        desired = self.path.at(t - max(measurement_age_s, 0.0))[0]
         healthy = healthy_mask(self.model.n_joints, self._locked)
         n = self.model.n_joints
         if t >= self.path.duration:
@@ -108,6 +122,7 @@ class OnlinePlanner:
             return self._finish(tick, q, np.zeros(n), 0.0, INFEASIBLE, t=t, reason=(
                 f'{healthy.sum()} healthy joints cannot follow a 3-D position'))
         frames = joint_frames(self.model, q)
+        xd = xd + self.feedback_gain * (desired - frames.end_effector)
         jacobian = position_jacobian_from_frames(frames)[:, healthy]
         sigma_min = float(np.linalg.svd(jacobian, compute_uv=False)[-1])
         if sigma_min < self.safety.singular_value_threshold:

@@ -10,6 +10,7 @@ from std_msgs.msg import Float64
 
 from fault_tolerant_planner.core.coefficient_file import load_coefficient_file
 from fault_tolerant_planner.core.errors import ConfigError
+from fault_tolerant_planner.core.feedback import DEFAULT_GAIN
 from fault_tolerant_planner.core.online_planner import (
     DAMPED, INFEASIBLE, STALE, OnlinePlanner)
 from fault_tolerant_planner.core.scenario import load_scenario
@@ -41,6 +42,10 @@ class PlannerNode(Node):
         self.rate_hz = declare(self, 'rate_hz', 20.0, 'Command rate, Hz',
                                floating_range=(1.0, 1000.0))
         self.frame_id = declare(self, 'frame_id', 'base', 'Frame of the end-effector points')
+        feedback_gain = declare(
+            self, 'feedback_gain', DEFAULT_GAIN,
+            'K of the task-space feedback xd_d + K (x_d - x), 1/s; 0: open loop as the paper',
+            floating_range=(0.0, 20.0))
         self.state_timeout_s = declare(
             self, 'state_timeout_s', 0.2,
             'Hold zero velocity if no valid joint state arrived for this long, s',
@@ -60,8 +65,12 @@ class PlannerNode(Node):
             coefficient = (lambda t: c_constant)
             self.c_source = f'constant c = {c_constant}'
         self.joint_names = scenario.arm.joint_names
-        self.planner = OnlinePlanner(scenario.arm, path, coefficient,
-                                     period_s=1.0 / self.rate_hz)
+        try:
+            self.planner = OnlinePlanner(scenario.arm, path, coefficient,
+                                         period_s=1.0 / self.rate_hz,
+                                         feedback_gain=feedback_gain)
+        except ValueError as exc:
+            raise ConfigError('parameter feedback_gain', str(exc)) from None
         self.q = None
         self.q_stamp = None
         self.q_received_ns = None
@@ -120,7 +129,9 @@ class PlannerNode(Node):
                                         f'{age_s:.2f} s (timeout {self.state_timeout_s} s)')
             self.get_logger().warning(command.reason, throttle_duration_sec=1.0)
         else:
-            command = self.planner.step(self.tick, self.q)
+            measured_ns = self.q_stamp.sec * 10**9 + self.q_stamp.nanosec
+            command = self.planner.step(self.tick, self.q,
+                                        measurement_age_s=(now.nanoseconds - measured_ns) * 1e-9)
             self.tick += 1
         if command.mode != self.last_mode:
             self.get_logger().info(f'mode {command.mode}' + (f': {command.reason}'

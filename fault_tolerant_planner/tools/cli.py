@@ -101,8 +101,17 @@ def run_simulate(args: argparse.Namespace) -> int:
         lock_step = int(round(args.at / path.dt))
         if not 0 <= lock_step <= path.n_steps:
             raise PlannerError(f'--at {args.at} s is outside the task 0..{path.duration} s')
-    run = simulate(scenario.arm, path, scenario.start_configuration, c, locked=locked,
-                   lock_step=lock_step)
+    if args.feedback_gain or args.switch_delay:
+        from fault_tolerant_planner.core.delayed_lock import simulate_loop
+        if args.switch_delay and lock_step is None:
+            raise PlannerError('--switch-delay needs --lock and --at')
+        c_table = np.broadcast_to(np.asarray(c, dtype=float), path.times.shape)
+        run = simulate_loop(scenario.arm, path, scenario.start_configuration, c_table,
+                            locked=locked, lock_step=lock_step,
+                            delay_steps=args.switch_delay, gain=args.feedback_gain)
+    else:
+        run = simulate(scenario.arm, path, scenario.start_configuration, c, locked=locked,
+                       lock_step=lock_step)
     write_trajectory_csv(args.csv, run)
     summary = f'wrote {len(run.times)} rows to {args.csv}'
     if lock_step is not None:
@@ -136,6 +145,7 @@ def run_demo(args: argparse.Namespace) -> int:
         + ('_c0' if args.c0 else ''))
     result = run_demo(DemoOptions(scenario=args.scenario, lock=args.lock, at=args.at or 0.0,
                                   c0=args.c0, out=out, unreported=args.unreported,
+                                  feedback_gain=args.feedback_gain,
                                   coefficient_file=Path(args.ck) if args.ck else None))
     (out / 'summary.json').write_text(json.dumps(result, indent=2))
     print(json.dumps(result, indent=2) if args.json else format_summary(result))
@@ -165,6 +175,10 @@ def build_parser() -> argparse.ArgumentParser:
     group.add_argument('--ck', help='c_k(t) file from precompute')
     sim.add_argument('--lock', metavar='JOINT', help='joint that locks')
     sim.add_argument('--at', type=float, metavar='T', help='lock time, s')
+    sim.add_argument('--feedback-gain', type=float, default=0.0, metavar='K',
+                     help='task-space feedback gain, 1/s (default 0: open loop as the paper)')
+    sim.add_argument('--switch-delay', type=int, default=0, metavar='D',
+                     help='control intervals between the lock and the planner\'s switch')
     sim.add_argument('--csv', required=True, help='CSV file to write')
     sim.set_defaults(run=run_simulate)
     demo = sub.add_parser('demo', help='closed-loop run of the ROS nodes with a lock, '
@@ -175,6 +189,8 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument('--c0', action='store_true', help='no compensation (c = 0)')
     demo.add_argument('--ck', help='c_k(t) file (default: precomputed into the output)')
     demo.add_argument('--out', help='output folder (default runs/demo_<UTC time>)')
+    demo.add_argument('--feedback-gain', type=float, metavar='K',
+                      help='task-space feedback gain, 1/s (default 5; 0: open loop)')
     demo.add_argument('--unreported', action='store_true',
                       help='inject the lock into the arm only; the monitor must detect it')
     demo.add_argument('--json', action='store_true', help='print the summary as JSON')

@@ -35,6 +35,7 @@ class DemoOptions:
     coefficient_file: Path | None = None
     timeout_s: float = 120.0
     unreported: bool = False
+    feedback_gain: float | None = None
 
 
 def child_environment() -> dict:
@@ -90,7 +91,10 @@ def run_demo(options: DemoOptions) -> dict:
     if not options.c0 and ck is None:
         ck = out / 'coefficient.yaml'
         _precompute(options.scenario, options.lock or scenario.lock_joint, ck)
-    planner_params = {'scenario': str(config_file(options.scenario))}
+    from fault_tolerant_planner.core.feedback import DEFAULT_GAIN
+    gain = DEFAULT_GAIN if options.feedback_gain is None else options.feedback_gain
+    options.feedback_gain = gain
+    planner_params = {'scenario': str(config_file(options.scenario)), 'feedback_gain': gain}
     if not options.c0:
         planner_params['coefficient_file'] = str(ck)
     bag = out / 'bag'
@@ -210,27 +214,32 @@ def _wait(node, condition, timeout_s, processes, what) -> None:
 
 def _summarise(scenario, options, bag, ck, codes) -> dict:
     from fault_tolerant_planner.core.coefficient_file import load_coefficient_file
-    from fault_tolerant_planner.core.trajectory import simulate
+    from fault_tolerant_planner.core.delayed_lock import simulate_loop
     from fault_tolerant_planner.tools.log_reader import read_messages
     from fault_tolerant_planner.tools.run_summary import summarize
     messages = read_messages(bag)
     summary = summarize(messages, scenario.arm.joint_names, options.lock,
                         nominal_period_s=scenario.control_interval)
     result = {'bag': str(bag), 'exit_codes': codes, 'commands': summary.command_count,
+              'feedback_gain': options.feedback_gain,
               'mean_period_s': summary.mean_period_s,
               'p99_period_error_s': summary.p99_period_error_s,
               'max_deviation_m': summary.max_deviation.tolist(),
               'message_counts': _counts(messages)}
     if options.lock is not None and summary.switch_tick is not None:
         path = scenario.path()
-        c = 0.0 if options.c0 else load_coefficient_file(ck).function(path.times)
-        predicted = simulate(scenario.arm, path, scenario.start_configuration, c,
-                             locked=(scenario.arm.joint_index(options.lock),),
-                             lock_step=summary.switch_tick)
+        c = (np.zeros(path.n_steps + 1) if options.c0
+             else load_coefficient_file(ck).function(path.times))
+        # The arm froze while executing the command of the lock tick; the planner switched
+        # at switch_tick: the same late switch, in the step-by-step model.
         lock_tick = int(round(options.at / scenario.control_interval))
+        predicted = simulate_loop(
+            scenario.arm, path, scenario.start_configuration, c, gain=options.feedback_gain,
+            locked=(scenario.arm.joint_index(options.lock),), lock_step=lock_tick,
+            delay_steps=summary.switch_tick - lock_tick)
         result.update({
             'lock_tick': lock_tick, 'unreported': options.unreported,
-            'detection_delay_ticks': summary.switch_tick - lock_tick - 1,
+            'switch_delay_ticks': summary.switch_tick - lock_tick,
             'switch_tick': summary.switch_tick,
             'switch_time_s': summary.switch_tick * scenario.control_interval,
             'jump_rad_s': summary.jump.tolist(), 'jump_norm_rad_s': summary.jump_norm,
