@@ -1,8 +1,10 @@
 """Helpers of the recording tests: environments, private rclpy contexts, bag readers."""
 
 import contextlib
+import errno
 import os
 import struct
+import subprocess
 import sys
 import threading
 import time
@@ -123,8 +125,120 @@ class SpinningExecutor:
         while not self._stop.is_set():
             self._executor.spin_once(timeout_sec=0.02)
 
+    @property
+    def spinning(self) -> bool:
+        """True while the thread spins: no callback has raised."""
+        return self._thread.is_alive() and not self._stop.is_set()
+
     def shutdown(self) -> None:
         """Stop spinning and shut the executor down."""
         self._stop.set()
         self._thread.join(timeout=10.0)
         self._executor.shutdown(timeout_sec=5.0)
+
+
+@contextlib.contextmanager
+def mounted_tmpfs(path: str, size_kib: int, *, read_only: bool = False) -> Iterator[bool]:
+    """Mount a tmpfs of ``size_kib`` KiB on ``path``; yield whether that was possible.
+
+    Mounting needs root (CAP_SYS_ADMIN) and a sandbox that allows it; callers fall back to
+    injecting the error otherwise. The tmpfs is unmounted afterwards.
+    """
+    os.makedirs(path, exist_ok=True)
+    options = f'size={size_kib}k,mode=0755' + (',ro' if read_only else '')
+    try:
+        mounted = subprocess.run(['mount', '-t', 'tmpfs', '-o', options, 'tmpfs', path],
+                                 capture_output=True, timeout=10).returncode == 0
+    except (OSError, subprocess.SubprocessError):
+        mounted = False
+    try:
+        yield mounted
+    finally:
+        if mounted and subprocess.run(['umount', path], capture_output=True,
+                                      timeout=10).returncode != 0:
+            subprocess.run(['umount', '-l', path], capture_output=True, timeout=10)
+
+
+class FullDisk:
+    """A replacement of ``os.write`` for files that may not grow beyond ``limit_bytes``.
+
+    Writes past the limit are cut there (a partial write) and the next one fails with
+    ``ENOSPC``, as on a full disk; truncating the file frees the room again.
+    """
+
+    def __init__(self, limit_bytes: int) -> None:
+        """Let files grow to ``limit_bytes``."""
+        self.limit_bytes = limit_bytes
+        self.refused = 0
+
+    def __call__(self, fd: int, data: bytes) -> int:
+        """Write what fits; raise ``OSError(ENOSPC)`` when nothing does."""
+        room = self.limit_bytes - os.lseek(fd, 0, os.SEEK_CUR)
+        if room <= 0:
+            self.refused += 1
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return os.write(fd, data[:room])
+
+
+# Runs the recorder node with the MCAP file limited to argv[1] bytes (see FullDisk).
+RECORDER_ON_FULL_DISK = """
+import errno, os, sys
+from fault_tolerant_planner.nodes import recorder_node
+from fault_tolerant_planner.recording import bag_writer
+limit = int(sys.argv.pop(1))
+def write(fd, data):
+    room = limit - os.lseek(fd, 0, os.SEEK_CUR)
+    if room <= 0:
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+    return os.write(fd, data[:room])
+bag_writer._os_write = write
+recorder_node.main()
+"""
+
+
+def load_joint_state() -> object:
+    """A 7-joint ``sensor_msgs/JointState``, as the load tests publish it."""
+    from sensor_msgs.msg import JointState
+
+    return JointState(name=[f'joint_{k}' for k in range(1, 8)], position=[0.1] * 7,
+                      velocity=[0.0] * 7, effort=[0.0] * 7)
+
+
+def load_sequence(data: bytes) -> int:
+    """Return the sequence number a load message carries: its stamp, in ms."""
+    sec, nanosec = struct.unpack_from('<iI', data, 4)  # after the CDR encapsulation header
+    return sec * 1000 + nanosec // 1_000_000
+
+
+class PaceReport(NamedTuple):
+    """How well ``publish_paced`` kept its rate."""
+
+    messages: int  # per publisher
+    elapsed_s: float
+    rate_hz: float
+    max_lag_s: float  # the latest a message went out behind its due time
+
+
+def publish_paced(publishers: List[object], count: int, rate_hz: float) -> PaceReport:
+    """Publish ``count`` messages on each publisher at ``rate_hz`` (absolute due times).
+
+    Message ``n`` is stamped ``n`` ms, its sequence number (see ``load_sequence``); a late
+    message is published at once, so the mean rate holds whatever the jitter.
+    """
+    message = load_joint_state()
+    stamp = message.header.stamp
+    start = time.perf_counter()
+    max_lag_s = 0.0
+    for sequence in range(count):
+        lag_s = time.perf_counter() - (start + sequence / rate_hz)
+        if lag_s < 0.0:
+            time.sleep(-lag_s)
+        else:
+            max_lag_s = max(max_lag_s, lag_s)
+        stamp.sec, milliseconds = divmod(sequence, 1000)
+        stamp.nanosec = milliseconds * 1_000_000
+        for publisher in publishers:
+            publisher.publish(message)
+    elapsed_s = time.perf_counter() - start
+    return PaceReport(count, elapsed_s, (count - 1) / elapsed_s if count > 1 else 0.0,
+                      max_lag_s)

@@ -7,11 +7,28 @@ transient_local if every publisher is) and the publishers' profiles are stored a
 channel's ``offered_qos_profiles``. ``/rosout``, ``/parameter_events`` and hidden topics are
 skipped unless listed in ``topics``.
 
+The subscriptions are polled, not called back: they belong to a callback group that never
+runs, and a timer takes their queued messages (up to ``SUBSCRIPTION_DEPTH`` each) every
+``POLL_PERIOD_S``. The executor wakes up 100 times a second instead of once per message: at
+4 kHz that is about an eighth of the CPU. The log time is the middleware's reception time.
+The recorder's own publications (its ``diagnostics``) are not recorded.
+
 Run: ``python -m fault_tolerant_planner.nodes.recorder_node --ros-args -p output:=runs/b``.
-SIGINT and SIGTERM finish the bag cleanly; a bad parameter stops the node at start with a
-one-line message and exit code 2.
+SIGINT and SIGTERM finish the bag cleanly: exit code 0. A bad parameter, or an ``output``
+folder that cannot be created or written (under a read-only folder, in ``/proc``, on a full
+disk), stops the node at start with one line ``recorder: invalid parameter 'output': ...``
+and exit code 2.
+
+A write failure while recording (``ENOSPC`` on a full disk, an I/O error) stops the
+recording, not the node: the bag keeps every message of the chunks already written (see
+``bag_writer``: at most ``chunk_flush_period_s`` is lost), the node logs one error
+``recording stopped: <what> <file>: No space left on device; the bag keeps N messages, ...``,
+publishes it once on ``diagnostics`` as an ERROR status named ``recorder``, drops its
+subscriptions and sets ``failure``. ``main`` then finishes cleanly with exit code 74
+(``EX_IOERR``).
 """
 
+from collections.abc import Sequence
 import datetime
 import functools
 import importlib
@@ -19,19 +36,24 @@ import os
 import signal
 import sys
 import time
-from typing import Any, Dict, List, Optional, Sequence, Set
+from typing import Any
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 import rclpy
+from rclpy.callback_groups import CallbackGroup
 from rclpy.context import Context
+from rclpy.duration import Duration
 from rclpy.exceptions import (
-    InvalidParameterTypeException, InvalidParameterValueException, ParameterException)
-from rclpy.executors import ExternalShutdownException
+    InvalidHandle, InvalidParameterTypeException, InvalidParameterValueException,
+    ParameterException)
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (
     DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy)
 
+from fault_tolerant_planner.nodes.qos import TOPIC_DIAGNOSTICS
 from fault_tolerant_planner.recording.bag_writer import (
     BagWriter, INT64_MAX, OfferedQos, RecordingError)
 from fault_tolerant_planner.recording.message_definitions import ENCODING_UNKNOWN
@@ -39,7 +61,9 @@ from fault_tolerant_planner.recording.message_definitions import ENCODING_UNKNOW
 NODE_NAME = 'recorder'
 DEFAULT_SKIPPED_TOPICS = frozenset({'/rosout', '/parameter_events'})
 SUBSCRIPTION_DEPTH = 1000
+POLL_PERIOD_S = 0.01
 EXIT_BAD_PARAMETER = 2
+EXIT_RECORDING_FAILED = os.EX_IOERR  # 74
 
 
 class ParameterError(ValueError):
@@ -51,7 +75,7 @@ class ParameterError(ValueError):
         self.parameter = name
 
 
-def default_output_path(now: Optional[datetime.datetime] = None) -> str:
+def default_output_path(now: datetime.datetime | None = None) -> str:
     """Return ``runs/bag_<UTC timestamp>``, the bag folder used when ``output`` is empty."""
     now = now or datetime.datetime.now(datetime.timezone.utc)
     return os.path.join('runs', now.strftime('bag_%Y%m%dT%H%M%SZ'))
@@ -115,18 +139,26 @@ def is_hidden_topic(topic: str) -> bool:
     return any(token.startswith('_') for token in topic.split('/'))
 
 
+class _PolledGroup(CallbackGroup):
+    """The callback group of polled subscriptions: the executor never waits on them."""
+
+    def can_execute(self, entity: object) -> bool:
+        return False
+
+
 class RecorderNode(Node):
     """Record the topics of the graph into a rosbag2 MCAP bag folder.
 
     Parameters (read at start): ``output``, ``topics``, ``discovery_period_s``,
     ``chunk_flush_period_s``. Call ``stop()`` (or ``destroy_node()``) to finish the bag.
+    After a write failure the node records nothing more and ``failure`` holds the error.
     """
 
     def __init__(
         self,
         *,
-        context: Optional[Context] = None,
-        parameter_overrides: Optional[List[Parameter]] = None,
+        context: Context | None = None,
+        parameter_overrides: list[Parameter] | None = None,
         **node_options: Any,
     ) -> None:
         """Declare the parameters, create the bag and start discovery.
@@ -142,11 +174,13 @@ class RecorderNode(Node):
         """
         super().__init__(NODE_NAME, context=context, parameter_overrides=parameter_overrides,
                          **node_options)
-        self._writer: Optional[BagWriter] = None
-        self._discovery_timer = None
-        self._subscribed: Dict[str, object] = {}
-        self._warned: Set[str] = set()
+        self._writer: BagWriter | None = None
+        self._discovery_timer = self._poll_timer = None
+        self._subscribed: dict[str, object] = {}
+        self._warned: set[str] = set()
         self._write_errors = 0
+        self._failure: RecordingError | None = None
+        self._polled = _PolledGroup()
         try:
             output, topics, discovery_period_s, flush_period_s = self._read_parameters()
             self._explicit_topics = self._resolve_topics(topics)
@@ -157,8 +191,10 @@ class RecorderNode(Node):
         except ParameterError:
             super().destroy_node()
             raise
+        self._diagnostics = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, 10)
         self.get_logger().info(f'recording to bag folder {self._writer.bag_path}')
         self._discovery_timer = self.create_timer(discovery_period_s, self.discover_topics)
+        self._poll_timer = self.create_timer(POLL_PERIOD_S, self.poll)
         self.discover_topics()
 
     @property
@@ -167,11 +203,16 @@ class RecorderNode(Node):
         return self._writer.bag_path
 
     @property
-    def recorded_topics(self) -> List[str]:
+    def recorded_topics(self) -> list[str]:
         """The topics subscribed so far."""
         return sorted(self._subscribed)
 
-    def _read_parameters(self):
+    @property
+    def failure(self) -> RecordingError | None:
+        """The write error that stopped the recording, or None."""
+        return self._failure
+
+    def _read_parameters(self) -> tuple[str, list[str], float, float]:
         period_range = FloatingPointRange(from_value=0.05, to_value=10.0, step=0.0)
         declarations = [
             ('output', '', ParameterDescriptor(
@@ -202,7 +243,7 @@ class RecorderNode(Node):
         return (output or default_output_path(), list(topics or []),
                 float(discovery_period_s), float(flush_period_s))
 
-    def _resolve_topics(self, topics: List[str]) -> Set[str]:
+    def _resolve_topics(self, topics: list[str]) -> set[str]:
         resolved = set()
         for index, name in enumerate(topics):
             if not name.strip():
@@ -226,6 +267,8 @@ class RecorderNode(Node):
     def discover_topics(self) -> None:
         """Subscribe to every wanted topic that has a publisher and is not recorded yet."""
         if self._writer is None or self._writer.finished:
+            if self._writer is not None and self._writer.failure is not None:
+                self._stop_recording(self._writer.failure)  # met by the background flush
             return
         for topic, types in self.get_topic_names_and_types():
             if topic in self._subscribed or not self._wanted(topic):
@@ -236,11 +279,16 @@ class RecorderNode(Node):
             try:
                 self._subscribe(topic, types[0])
             except Exception as error:  # noqa: B902 (one bad topic must not stop the rest)
+                if self._writer.failure is not None:
+                    self._stop_recording(self._writer.failure)
+                    return
                 self._warn_once(f'subscribe:{topic}', f'cannot record {topic}: {error}')
 
     def _subscribe(self, topic: str, type_name: str) -> None:
+        # The recorder's own publications (its diagnostics) are not recorded.
+        me = (self.get_name(), self.get_namespace())
         infos = [info for info in self.get_publishers_info_by_topic(topic)
-                 if info.topic_type == type_name]
+                 if info.topic_type == type_name and (info.node_name, info.node_namespace) != me]
         if not infos:
             return
         message_type = import_message_type(type_name)
@@ -262,44 +310,93 @@ class RecorderNode(Node):
             self._warn_once(f'definition:{topic}',
                             f'no message definition for {type_name}: {definition.error}')
         self._subscribed[topic] = self.create_subscription(
-            message_type, topic, functools.partial(self._on_message, topic), qos, raw=True)
+            message_type, topic, functools.partial(self._record, topic), qos, raw=True,
+            callback_group=self._polled)
         self.get_logger().info(
             f'recording {topic} [{type_name}] ({qos.reliability.name.lower()}, '
             f'{qos.durability.name.lower()})')
 
-    def _on_message(self, topic: str, data: bytes, info: object) -> None:
-        log_time_ns = time.time_ns()
-        publish_time_ns = log_time_ns
-        if isinstance(info, dict):
-            source = info.get('source_timestamp')
-            if isinstance(source, int) and 0 < source <= INT64_MAX:
-                publish_time_ns = source
+    def poll(self) -> None:
+        """Record the messages queued on every subscription (run by a timer)."""
+        for topic, subscription in list(self._subscribed.items()):
+            handle, message_type = subscription.handle, subscription.msg_type
+            for _ in range(SUBSCRIPTION_DEPTH):
+                try:
+                    with handle:
+                        taken = handle.take_message(message_type, True)
+                except InvalidHandle:  # destroyed after a write failure
+                    break
+                if taken is None:
+                    break
+                if not self._record(topic, *taken):
+                    return
+
+    def _record(self, topic: str, data: bytes, info: object) -> bool:
+        """Write one message; return False once the recording has stopped."""
+        log_time_ns = _stamp(info, 'received_timestamp') or time.time_ns()
+        publish_time_ns = _stamp(info, 'source_timestamp') or log_time_ns
         try:
             self._writer.write_message(topic, data, log_time_ns=log_time_ns,
                                        publish_time_ns=publish_time_ns)
         except Exception as error:  # noqa: B902 (a bad message never stops the recorder)
+            if self._writer.failure is not None:
+                self._stop_recording(self._writer.failure)
+                return False
             self._write_errors += 1
             if self._write_errors == 1 or self._write_errors % 1000 == 0:
                 self.get_logger().error(
                     f'cannot record a message on {topic} ({self._write_errors} so far): {error}')
+        return True
+
+    def _stop_recording(self, failure: RecordingError) -> None:
+        """After a write failure: log and report it once, and drop every subscription."""
+        if self._failure is not None:
+            return
+        self._failure = failure
+        for timer in (self._discovery_timer, self._poll_timer):
+            timer.cancel()
+        for subscription in self._subscribed.values():
+            self.destroy_subscription(subscription)
+        text = f'recording stopped: {failure}'
+        if not self.context.ok():
+            print(f'{NODE_NAME}: {text}', file=sys.stderr, flush=True)
+            return
+        self.get_logger().error(text)
+        kept = sum(self.topic_message_counts().values())
+        array = DiagnosticArray(status=[DiagnosticStatus(
+            level=DiagnosticStatus.ERROR, name=NODE_NAME, message=text, hardware_id=self.bag_path,
+            values=[KeyValue(key='bag', value=self.bag_path),
+                    KeyValue(key='messages_kept', value=str(kept))])])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self._diagnostics.publish(array)
+
+    def wait_for_diagnostics(self, timeout_s: float) -> bool:
+        """Wait until the diagnostics published so far are acknowledged, or ``timeout_s``."""
+        return self._diagnostics.wait_for_all_acked(Duration(nanoseconds=int(timeout_s * 1e9)))
 
     def stop(self) -> None:
         """Stop discovery and finish the bag; idempotent."""
         writer = self._writer
         if writer is None or writer.finished:
             return
-        if self._discovery_timer is not None:
-            self._discovery_timer.cancel()
+        self.poll()  # what is queued still goes in
+        for timer in (self._discovery_timer, self._poll_timer):
+            timer.cancel()
+        if writer.finished:  # the last poll met a write failure
+            return
         try:
             writer.finish()
         except RecordingError as error:
-            print(f'{NODE_NAME}: {error}', file=sys.stderr, flush=True)
+            if writer.failure is not None:
+                self._stop_recording(writer.failure)
+            else:
+                print(f'{NODE_NAME}: {error}', file=sys.stderr, flush=True)
             return
         counts = self.topic_message_counts()
         self._log_info(f'bag {writer.bag_path} finished: {sum(counts.values())} messages on '
                        f'{len(counts)} topics')
 
-    def topic_message_counts(self) -> Dict[str, int]:
+    def topic_message_counts(self) -> dict[str, int]:
         """Return how many messages were recorded on each topic so far."""
         return self._writer.topic_message_counts() if self._writer is not None else {}
 
@@ -316,31 +413,54 @@ class RecorderNode(Node):
         super().destroy_node()
 
 
-def _request_shutdown(signum: int, frame: object) -> None:
-    """Shut rclpy down on SIGTERM, so that ``spin`` returns and the bag is finished."""
-    rclpy.try_shutdown()
+def _stamp(info: object, key: str) -> int | None:
+    """Return a time of rmw's message info, int ns since the epoch, if it has a valid one."""
+    value = info.get(key) if isinstance(info, dict) else None
+    return value if isinstance(value, int) and 0 < value <= INT64_MAX else None
 
 
-def main(args: Optional[List[str]] = None) -> None:
-    """Run the recorder until SIGINT or SIGTERM; exit code 2 on a bad parameter."""
-    # Installed before rclpy.init so that rclpy's own handler, which wakes the executor at
-    # once, chains to it; on its own it shuts rclpy down at the executor's next wake-up.
-    signal.signal(signal.SIGTERM, _request_shutdown)
+def main(args: list[str] | None = None) -> None:
+    """Run the recorder until SIGINT or SIGTERM (exit code 0).
+
+    Exit code 2 on a bad parameter or an unusable ``output``, 74 after a write failure.
+    """
+    requested: list[int] = []
+    wake: list[object] = []
+
+    def request_stop(signum: int, frame: object) -> None:
+        # Never shut rclpy down here: the handler runs between two bytecodes of the executor,
+        # possibly while it holds the context. Wake the loop below instead.
+        requested.append(signum)
+        for guard in wake:
+            guard.trigger()
+
+    # Installed before rclpy.init so that rclpy's own handlers, which wake the executor at
+    # once, chain to them.
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, request_stop)
     rclpy.init(args=args)
     node = None
     exit_code = 0
     try:
         node = RecorderNode()
+        wake.append(node.create_guard_condition(lambda: None))
         print(f'recorder: bag folder {node.bag_path}', flush=True)
-        rclpy.spin(node)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not requested and node.failure is None and rclpy.ok():
+            executor.spin_once()
+        node.stop()
+        if node.failure is not None:
+            node.wait_for_diagnostics(1.0)
+            exit_code = EXIT_RECORDING_FAILED
     except ParameterError as error:
         print(f'{NODE_NAME}: {error}', file=sys.stderr, flush=True)
         exit_code = EXIT_BAD_PARAMETER
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:
-        # A signal can invalidate the context while the executor builds its wait set
-        # (RCLError instead of ExternalShutdownException): that is a shutdown too.
+        # Another shutdown of the context can invalidate it while the executor builds its
+        # wait set (RCLError instead of ExternalShutdownException): that is a shutdown too.
         if rclpy.ok():
             raise
     finally:
