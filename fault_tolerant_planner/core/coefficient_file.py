@@ -2,7 +2,9 @@
 
 The file records the arm and path fingerprints and the locked joint; loading it for another
 arm, path or joint is refused with the field named. Units: t in s, c in rad^2/(m^3 s), jumps
-in rad/s; coefficients a_0..a_s are ascending powers of t (eq. 31).
+in rad/s. ``method: paper`` holds the polynomial of eq. (31) (coefficients a_0..a_s in
+ascending powers of t) and its segment points; ``method: direct`` holds the Bernstein weights
+of :mod:`direct_fit`. ``locked_joint: any`` marks a c(t) made for a lock of an unknown joint.
 """
 
 from dataclasses import dataclass
@@ -14,12 +16,14 @@ import yaml
 from fault_tolerant_planner.core.config_fields import (
     as_float, load_yaml_mapping, require)
 from fault_tolerant_planner.core.errors import ConfigError
+from fault_tolerant_planner.core.direct_fit import BernsteinCoefficient, DirectFit
 from fault_tolerant_planner.core.fitting import CoefficientFunction, Fit
 from fault_tolerant_planner.core.sampling import SampleSet
 from fault_tolerant_planner.core.scenario import Scenario
 
 FORMAT = 'fault_tolerant_planner/coefficient_function'
 VERSION = 1
+ANY_JOINT = 'any'
 UNITS = {'time': 's', 'c': 'rad^2/(m^3 s)', 'jump': 'rad/s'}
 
 
@@ -33,21 +37,28 @@ class CoefficientFile:
     :ivar data: the whole parsed file.
     """
 
-    function: CoefficientFunction
+    function: CoefficientFunction | BernsteinCoefficient
     locked_joint: str
     method: str
     data: dict
+
+
+def _header(scenario: Scenario, method: str) -> dict:
+    """What every c_k(t) file starts with: format, units, method, arm and path it is for."""
+    return {
+        'format': FORMAT, 'version': VERSION, 'units': dict(UNITS), 'method': method,
+        'arm': {'name': scenario.arm.name, 'fingerprint': scenario.arm.fingerprint()},
+        'path': {'scenario': scenario.name, 'fingerprint': scenario.path_fingerprint(),
+                 'duration': scenario.duration, 'blend_time': scenario.blend_time,
+                 'control_interval': scenario.control_interval},
+    }
 
 
 def coefficient_file_data(scenario: Scenario, samples: SampleSet, fit: Fit, *,
                           method: str = 'paper', verification: dict | None = None) -> dict:
     """The mapping written to a c_k(t) file."""
     data = {
-        'format': FORMAT, 'version': VERSION, 'units': dict(UNITS), 'method': method,
-        'arm': {'name': scenario.arm.name, 'fingerprint': scenario.arm.fingerprint()},
-        'path': {'scenario': scenario.name, 'fingerprint': scenario.path_fingerprint(),
-                 'duration': scenario.duration, 'blend_time': scenario.blend_time,
-                 'control_interval': scenario.control_interval},
+        **_header(scenario, method),
         'locked_joint': scenario.lock_joint,
         'polynomial': {'order': fit.order,
                        'coefficients': [float(a) for a in fit.function.coefficients],
@@ -62,6 +73,21 @@ def coefficient_file_data(scenario: Scenario, samples: SampleSet, fit: Fit, *,
             'feasible_min': samples.feasible_interval[:, 0].tolist(),
             'feasible_max': samples.feasible_interval[:, 1].tolist(),
             'used_in_fit': fit.used.tolist()},
+    }
+    if verification is not None:
+        data['verification'] = verification
+    return data
+
+
+def direct_file_data(scenario: Scenario, fit: DirectFit, *, locked_joint: str,
+                     joints: list[str], verification: dict | None = None) -> dict:
+    """The mapping written for a c(t) of :func:`direct_fit.fit_direct`."""
+    data = {
+        **_header(scenario, 'direct'),
+        'locked_joint': locked_joint, 'joints_considered': list(joints),
+        'bernstein': {'degree': fit.function.degree, 'duration': fit.function.duration,
+                      'weights': [float(b) for b in fit.function.weights]},
+        'fit': {'iterations': fit.iterations, 'shrink': fit.shrink},
     }
     if verification is not None:
         data['verification'] = verification
@@ -92,6 +118,48 @@ def load_coefficient_file(path: str | Path, *, scenario: Scenario | None = None,
     if data.get('units') != UNITS:
         raise ConfigError('units', f'expected {UNITS}, got {data.get("units")!r}',
                           source=source)
+    method = data.get('method', 'paper')
+    if method not in ('paper', 'direct'):
+        raise ConfigError('method', f'must be paper or direct, got {method!r}', source=source)
+    function = (_paper_function(data, source) if method == 'paper'
+                else _direct_function(data, source))
+    joint = require(data, 'locked_joint', source=source)
+    if scenario is not None:
+        arm = require(data, 'arm', source=source)
+        if not isinstance(arm, dict) or arm.get('fingerprint') != scenario.arm.fingerprint():
+            raise ConfigError('arm.fingerprint', 'the file was made for another arm model',
+                              source=source)
+        file_path = require(data, 'path', source=source)
+        if (not isinstance(file_path, dict)
+                or file_path.get('fingerprint') != scenario.path_fingerprint()):
+            raise ConfigError('path.fingerprint', 'the file was made for another path '
+                              '(start, target or timing differ)', source=source)
+        if joint != ANY_JOINT and joint not in scenario.arm.joint_names:
+            raise ConfigError('locked_joint', f'unknown joint {joint!r}', source=source)
+    if locked_joint is not None and joint not in (locked_joint, ANY_JOINT):
+        raise ConfigError('locked_joint', f'the file was made for {joint!r}, not '
+                          f'{locked_joint!r}', source=source)
+    return CoefficientFile(function=function, locked_joint=str(joint), method=method,
+                           data=data)
+
+
+def _direct_function(data: dict, source: str) -> BernsteinCoefficient:
+    bernstein = require(data, 'bernstein', source=source)
+    if not isinstance(bernstein, dict):
+        raise ConfigError('bernstein', 'must be a mapping {degree, duration, weights}',
+                          source=source)
+    weights = require(bernstein, 'weights', 'bernstein.', source)
+    if not isinstance(weights, list) or not weights:
+        raise ConfigError('bernstein.weights', 'must be a non-empty list', source=source)
+    weights = np.array([as_float(b, f'bernstein.weights[{i}]', source=source)
+                        for i, b in enumerate(weights)])
+    duration = as_float(require(bernstein, 'duration', 'bernstein.', source),
+                        'bernstein.duration', source=source, minimum=0.0,
+                        exclusive_minimum=True)
+    return BernsteinCoefficient(weights=weights, duration=duration)
+
+
+def _paper_function(data: dict, source: str) -> CoefficientFunction:
     poly = require(data, 'polynomial', source=source)
     coefficients = require(poly, 'coefficients', 'polynomial.', source)
     if not isinstance(coefficients, list) or not coefficients:
@@ -106,22 +174,4 @@ def load_coefficient_file(path: str | Path, *, scenario: Scenario | None = None,
                   for i, t in enumerate(segments))
     if t_s2 < t_s1:
         raise ConfigError('polynomial.segments', 't_s2 must not be before t_s1', source=source)
-    joint = require(data, 'locked_joint', source=source)
-    if scenario is not None:
-        arm = require(data, 'arm', source=source)
-        if not isinstance(arm, dict) or arm.get('fingerprint') != scenario.arm.fingerprint():
-            raise ConfigError('arm.fingerprint', 'the file was made for another arm model',
-                              source=source)
-        file_path = require(data, 'path', source=source)
-        if (not isinstance(file_path, dict)
-                or file_path.get('fingerprint') != scenario.path_fingerprint()):
-            raise ConfigError('path.fingerprint', 'the file was made for another path '
-                              '(start, target or timing differ)', source=source)
-        if joint not in scenario.arm.joint_names:
-            raise ConfigError('locked_joint', f'unknown joint {joint!r}', source=source)
-    if locked_joint is not None and joint != locked_joint:
-        raise ConfigError('locked_joint', f'the file was made for {joint!r}, not '
-                          f'{locked_joint!r}', source=source)
-    return CoefficientFile(
-        function=CoefficientFunction(coefficients=coefficients, segments=(t_s1, t_s2)),
-        locked_joint=str(joint), method=str(data.get('method', 'paper')), data=data)
+    return CoefficientFunction(coefficients=coefficients, segments=(t_s1, t_s2))

@@ -42,30 +42,75 @@ def _progress_bar(stage: str, fraction: float) -> None:
 
 
 def run_precompute(args: argparse.Namespace) -> int:
-    """Sample, fit and verify c_k(t); write the c_k(t) file."""
-    from fault_tolerant_planner.tools.pipeline import unknown_lock
+    """Make c_k(t) (paper: samples then fit; direct: optimised); write the c_k(t) file."""
+    from dataclasses import replace
+
+    from fault_tolerant_planner.core.coefficient_file import ANY_JOINT, direct_file_data
+    from fault_tolerant_planner.tools.pipeline import direct_lock, recoverable_joints
     scenario = load_scenario(config_file(args.scenario))
-    if args.joint is not None:
-        scenario.arm.joint_index(args.joint)
-        from dataclasses import replace
-        scenario = replace(scenario, lock_joint=args.joint)
-    unknown = unknown_lock(scenario, progress=_progress_bar if not args.quiet else
-                           (lambda stage, fraction: None))
-    before, after = unknown.sweep_before, unknown.sweep_after
-    verification = {'avg_jump_before': before.average_jump,
-                    'avg_jump_after': after.average_jump,
-                    'reduction': 1.0 - after.average_jump / before.average_jump,
-                    'max_jump_after': float(after.jump_norm.max())}
-    data = coefficient_file_data(scenario, unknown.samples, unknown.fit,
-                                 verification=verification)
+    joint = args.joint or scenario.lock_joint
+    if joint == ANY_JOINT and args.method == 'paper':
+        raise PlannerError('--joint any needs --method direct (the paper fits one joint)')
+    if joint != ANY_JOINT:
+        scenario = replace(scenario, lock_joint=scenario.arm.joint_names[
+            scenario.arm.joint_index(joint)])
+    if args.method == 'direct':
+        names = scenario.arm.joint_names
+        if joint == ANY_JOINT:
+            joints, left_out = recoverable_joints(scenario)
+        else:
+            joints, left_out = [scenario.lock_index], []
+        weights = _weights(args.weights, [names[k] for k in joints])
+        fit = direct_lock(scenario, joints, weights=weights, degree=args.degree)
+        verification = {names[k]: _verification(fit.uncompensated[k], fit.sweeps[k])
+                        for k in joints}
+        data = direct_file_data(scenario, fit, locked_joint=joint,
+                                joints=[names[k] for k in joints], verification=verification)
+        if left_out:
+            data['joints_left_out'] = [names[k] for k in left_out]
+        summary = ', '.join(f'{name} {v["reduction"]:.1%}' for name, v in verification.items())
+    else:
+        from fault_tolerant_planner.tools.pipeline import unknown_lock
+        unknown = unknown_lock(scenario, progress=_progress_bar if not args.quiet else
+                               (lambda stage, fraction: None))
+        verification = _verification(unknown.sweep_before, unknown.sweep_after)
+        data = coefficient_file_data(scenario, unknown.samples, unknown.fit,
+                                     verification=verification)
+        summary = (f'order {unknown.fit.order}, segments '
+                   f'{unknown.fit.function.segments[0]:.2f}-'
+                   f'{unknown.fit.function.segments[1]:.2f} s, average jump '
+                   f'{verification["avg_jump_before"]:.4e} -> '
+                   f'{verification["avg_jump_after"]:.4e} rad/s '
+                   f'({verification["reduction"]:.1%} less)')
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     write_coefficient_file(args.out, data)
-    print(f'c_k(t) for {scenario.lock_joint} written to {args.out}: order '
-          f'{unknown.fit.order}, segments {unknown.fit.function.segments[0]:.2f}-'
-          f'{unknown.fit.function.segments[1]:.2f} s, average jump '
-          f'{before.average_jump:.4e} -> {after.average_jump:.4e} rad/s '
-          f'({verification["reduction"]:.1%} less)')
+    print(f'c_k(t) ({args.method}) for {joint} written to {args.out}: {summary}')
     return 0
+
+
+def _verification(before, after) -> dict:
+    """Average and max jump of two sweeps (c = 0 and with c(t)), rad/s."""
+    return {'avg_jump_before': before.average_jump, 'avg_jump_after': after.average_jump,
+            'reduction': 1.0 - after.average_jump / before.average_jump,
+            'max_jump_after': float(after.jump_norm.max()),
+            'healthy_max_step_change': after.healthy_max_step}
+
+
+def _weights(text: str | None, names: list[str]):
+    """``joint_1=2,joint_2=1`` as weights in the order of ``names`` (None: default)."""
+    if not text:
+        return None
+    import numpy as np
+    given = {}
+    for item in text.split(','):
+        name, _, value = item.partition('=')
+        if name.strip() not in names:
+            raise PlannerError(f'--weights: {name.strip()!r} is not one of {names}')
+        try:
+            given[name.strip()] = float(value)
+        except ValueError:
+            raise PlannerError(f'--weights: {item!r} is not name=number') from None
+    return np.array([given.get(name, 0.0) for name in names])
 
 
 def run_reproduce(args: argparse.Namespace) -> int:
@@ -80,6 +125,14 @@ def run_reproduce(args: argparse.Namespace) -> int:
         print(json.dumps(figures, indent=2))
     else:
         print(format_report(figures))
+    return 0
+
+
+def run_report(args: argparse.Namespace) -> int:
+    """Beyond the paper: direct c(t), every joint, detection delay, feedback."""
+    from fault_tolerant_planner.tools.report import beyond_the_paper, format_report
+    figures = beyond_the_paper(load_scenario(config_file(args.scenario)))
+    print(json.dumps(figures, indent=2) if args.json else format_report(figures))
     return 0
 
 
@@ -160,7 +213,14 @@ def build_parser() -> argparse.ArgumentParser:
     pre = sub.add_parser('precompute', help='sample and fit c_k(t), write the c_k(t) file')
     pre.add_argument('--scenario', default='scenario_4_3.yaml',
                      help='scenario YAML (a name in config/ or a path)')
-    pre.add_argument('--joint', help='locked joint (default: the scenario\'s lock.joint)')
+    pre.add_argument('--joint', help='locked joint (default: the scenario\'s lock.joint), '
+                     'or "any" for a lock of an unknown joint (direct method)')
+    pre.add_argument('--method', choices=('paper', 'direct'), default='paper',
+                     help='paper: sample optimal constants and fit (Section 3.3); direct: '
+                     'optimise c(t) for the mean jump over every lock time')
+    pre.add_argument('--degree', type=int, default=6, help='Bernstein degree (direct)')
+    pre.add_argument('--weights', help='joint weights for --joint any, e.g. joint_1=1,'
+                     'joint_2=2 (default: 1 / each joint\'s uncompensated mean jump)')
     pre.add_argument('--out', required=True, help='c_k(t) YAML file to write')
     pre.add_argument('--quiet', action='store_true', help='no progress bar')
     pre.set_defaults(run=run_precompute)
@@ -168,6 +228,11 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument('--json', action='store_true', help='print one JSON object')
     rep.add_argument('--plots', metavar='DIR', help='write Figures 5-9 as PNG files')
     rep.set_defaults(run=run_reproduce)
+    rep2 = sub.add_parser('report', help='beyond the paper: direct c(t), every joint, '
+                          'detection delay, feedback')
+    rep2.add_argument('--scenario', default='scenario_4_3.yaml')
+    rep2.add_argument('--json', action='store_true', help='print one JSON object')
+    rep2.set_defaults(run=run_report)
     sim = sub.add_parser('simulate', help='one run as CSV')
     sim.add_argument('--scenario', default='scenario_4_3.yaml')
     group = sim.add_mutually_exclusive_group()

@@ -5,6 +5,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fault_tolerant_planner.core.direct_fit import DirectFit, fit_direct
 from fault_tolerant_planner.core.fitting import Fit, fit_coefficient_function
 from fault_tolerant_planner.core.optimizer import ConstantCResult, optimize_constant_c
 from fault_tolerant_planner.core.sampling import (
@@ -63,3 +64,26 @@ def unknown_lock(scenario: Scenario, *, progress: Progress = _silent) -> Unknown
     after = lock_sweep(scenario.arm, path, q0, fit.function(path.times), locked)
     progress('done', 1.0)
     return UnknownLock(samples=samples, fit=fit, sweep_before=before, sweep_after=after)
+
+
+def recoverable_joints(scenario: Scenario) -> tuple[list[int], list[int]]:
+    """Joints whose uncompensated lock keeps the task within the threshold, and the others.
+
+    A lock that already drives the end-effector beyond l with c = 0 (an elbow joint of this
+    arm) is one no choice of c(t) rescues; an unknown-joint c(t) leaves it out.
+    """
+    path = scenario.path()
+    zero = np.zeros(path.n_steps + 1)
+    good, bad = [], []
+    for k in range(scenario.arm.n_joints):
+        sweep = lock_sweep(scenario.arm, path, scenario.start_configuration, zero, (k,))
+        (good if np.all(sweep.max_deviation <= scenario.position_threshold) else bad).append(k)
+    return good, bad
+
+
+def direct_lock(scenario: Scenario, joints: list[int], *, weights: np.ndarray | None = None,
+                degree: int = 6) -> DirectFit:
+    """c(t) optimised directly for the mean jump over every lock time of ``joints``."""
+    return fit_direct(scenario.arm, scenario.path(), scenario.start_configuration, joints,
+                      joint_weights=weights, degree=degree,
+                      threshold=scenario.position_threshold)

@@ -1,0 +1,175 @@
+"""c(t) optimised directly for eq. (30): the mean jump over every lock time at once.
+
+The paper samples optimal constants and fits a polynomial (:mod:`fitting`); that function is
+not what minimises the jump of an unexpected lock. Here c(t) is parametrised smoothly with
+eq. (32) built in,
+
+    c(t) = tau (1 - tau) sum_j b_j B_j,p(tau),     tau = t / T,
+
+B_j,p the Bernstein basis of degree p (well conditioned on [0, 1]), so there is no cut at
+segment points and no new jump in a lock-free run. The objective is the mean over lock steps
+f = 1..N (and over joints k with weights, for a lock of an unknown joint) of
+
+    || ~qd_{f+1} - qd_f || = || task_k(q_f) + c_f null_k(q_f) - task(q_{f-1}) - c_{f-1} null(q_{f-1}) ||
+
+With the configurations held at those of the current c(t), each jump is affine in b and the
+mean of norms is convex; it is minimised (BFGS, analytic gradient), the run is redone with the
+new c(t), and this is repeated until b settles (a Gauss-Newton-like fixed point, since c moves
+the configurations only slightly). The result is then checked with the exact sweep, and b is
+shrunk towards 0 until, at every lock time, the deviation is within the position threshold
+(eq. 26) or, where even c = 0 exceeds it (a lock of an elbow joint), no worse than with c = 0.
+
+For a lock of an unknown joint the default weight of joint k is 1 / (its mean jump with
+c = 0), so the objective is the mean *relative* jump: otherwise the locks with large jumps that
+compensation cannot reduce decide c(t) alone.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize
+from scipy.special import comb
+
+from fault_tolerant_planner.core.arm_model import ArmModel
+from fault_tolerant_planner.core.joint_lock import healthy_mask
+from fault_tolerant_planner.core.path import TaskPath
+from fault_tolerant_planner.core.resolved_rate import rate_terms
+from fault_tolerant_planner.core.simulation import function_table, healthy_runs
+from fault_tolerant_planner.core.sweep import lock_sweep
+
+SMOOTHING = 1e-9   # rad/s: ||r|| is replaced by sqrt(||r||^2 + SMOOTHING^2) in the solver
+
+
+def bernstein_basis(times: np.ndarray, duration: float, degree: int) -> np.ndarray:
+    """tau (1 - tau) B_j,p(tau) at the given times, shape (len(times), degree + 1)."""
+    tau = np.clip(np.asarray(times, dtype=float) / duration, 0.0, 1.0)
+    j = np.arange(degree + 1)
+    bernstein = comb(degree, j) * tau[:, None] ** j * (1.0 - tau[:, None]) ** (degree - j)
+    return (tau * (1.0 - tau))[:, None] * bernstein
+
+
+@dataclass(frozen=True)
+class BernsteinCoefficient:
+    """c(t) = tau (1 - tau) sum_j b_j B_j,p(tau), tau = t / T; zero outside [0, T].
+
+    :ivar weights: b_j, shape (p + 1,), rad^2/(m^3 s).  :ivar duration: T, s.
+    """
+
+    weights: np.ndarray
+    duration: float
+
+    @property
+    def degree(self) -> int:
+        """The Bernstein degree p."""
+        return len(self.weights) - 1
+
+    def __call__(self, t: np.ndarray | float) -> np.ndarray:
+        """c(t), same shape as t, rad^2/(m^3 s)."""
+        t = np.asarray(t, dtype=float)
+        return (bernstein_basis(np.atleast_1d(t), self.duration, self.degree)
+                @ self.weights).reshape(t.shape)
+
+
+@dataclass(frozen=True)
+class DirectFit:
+    """A directly optimised c(t).
+
+    :ivar function: the coefficient function.
+    :ivar iterations: outer iterations used.
+    :ivar shrink: factor applied to b to meet the position threshold (1: none).
+    :ivar sweeps: exact sweep per joint considered, {joint index: SweepResult}.
+    :ivar uncompensated: the same with c = 0.
+    """
+
+    function: BernsteinCoefficient
+    iterations: int
+    shrink: float
+    sweeps: dict
+    uncompensated: dict
+
+
+def _jump_model(model: ArmModel, path: TaskPath, q0: np.ndarray, c_of_t: np.ndarray,
+                joints: list[int], basis: np.ndarray):
+    """Affine model of every jump in b: residual = constant + matrix @ b, per (joint, f)."""
+    run = healthy_runs(model, path, q0, function_table(c_of_t, path))
+    q = run.q[0]
+    steps = np.arange(1, path.n_steps + 1)
+    healthy = rate_terms(model, q[steps - 1], path.velocity[steps - 1], healthy_mask(
+        model.n_joints))
+    constants, matrices = [], []
+    for k in joints:
+        reduced = rate_terms(model, q[steps], path.velocity[steps],
+                             healthy_mask(model.n_joints, [k]))
+        # The hold after the task (step N) is zero whatever c: drop its c term.
+        hold = (steps == path.n_steps)[:, None]
+        task_reduced = np.where(hold, 0.0, reduced.task)
+        null_reduced = np.where(hold, 0.0, reduced.null)
+        constants.append(task_reduced - healthy.task)                      # (N, n)
+        matrices.append(null_reduced[:, :, None] * basis[steps][:, None, :]
+                        - healthy.null[:, :, None] * basis[steps - 1][:, None, :])
+    return np.stack(constants), np.stack(matrices)                       # (K, N, n[, P])
+
+
+def _solve_surrogate(constants: np.ndarray, matrices: np.ndarray, joint_weights: np.ndarray,
+                     start: np.ndarray) -> np.ndarray:
+    """Minimise the weighted mean of ||constant + matrix @ b|| over (joint, step); convex."""
+    weights = joint_weights[:, None] / (joint_weights.sum() * constants.shape[1])
+    scale = 1e-3     # b is of order 1e-4: optimise x = b / scale, of order 0.1
+
+    def objective(x: np.ndarray) -> tuple[float, np.ndarray]:
+        residual = constants + matrices @ (x * scale)
+        norm = np.sqrt(np.sum(residual**2, axis=-1) + SMOOTHING**2)
+        gradient = np.einsum('kf,kfi,kfip->p', weights / norm, residual, matrices) * scale
+        return float(np.sum(weights * norm)), gradient
+
+    result = minimize(objective, start / scale, jac=True, method='BFGS',
+                      options={'gtol': 1e-12, 'maxiter': 500})
+    return result.x * scale
+
+
+def fit_direct(model: ArmModel, path: TaskPath, q0: np.ndarray, joints: list[int], *,
+               joint_weights: np.ndarray | None = None, degree: int = 6,
+               threshold: np.ndarray | None = None, iterations: int = 6) -> DirectFit:
+    """Optimise c(t) for the mean jump over every lock step of ``joints`` (weighted).
+
+    :param joints: indices of the joints whose lock is considered.
+    :param joint_weights: weight per joint (default: 1 / mean jump with c = 0).
+    :param degree: Bernstein degree p.
+    :param threshold: l of eq. (26), shape (3,), m; None: no check.
+    """
+    zero = np.zeros(path.n_steps + 1)
+    uncompensated = {k: lock_sweep(model, path, q0, zero, (k,)) for k in joints}
+    if joint_weights is None:
+        joint_weights = np.array([1.0 / max(uncompensated[k].average_jump, 1e-12)
+                                  for k in joints])
+    joint_weights = np.asarray(joint_weights, dtype=float)
+    basis = bernstein_basis(path.times, path.duration, degree)
+
+    def exact(b: np.ndarray) -> tuple[float, dict]:
+        sweeps = {k: lock_sweep(model, path, q0, basis @ b, (k,)) for k in joints}
+        value = sum(w * sweeps[k].average_jump for w, k in zip(joint_weights, joints))
+        return value / joint_weights.sum(), sweeps
+
+    b = np.zeros(degree + 1)
+    best_value, best_sweeps = exact(b)
+    best, used = b, 0
+    for used in range(1, iterations + 1):
+        constants, matrices = _jump_model(model, path, q0, basis @ b, joints, basis)
+        new = _solve_surrogate(constants, matrices, joint_weights, b)
+        value, sweeps = exact(new)
+        if value < best_value:     # the fixed point can overshoot: keep the best exact run
+            best, best_value, best_sweeps = new, value, sweeps
+        if np.linalg.norm(new - b) <= 1e-6 * max(np.linalg.norm(new), 1e-12):
+            break
+        b = new
+    b, sweeps = best, best_sweeps
+    shrink = 1.0
+    bound = {k: np.maximum(threshold, uncompensated[k].max_deviation) for k in joints} \
+        if threshold is not None else None
+    while bound is not None and shrink > 1e-3 and any(
+            np.any(sweeps[k].max_deviation > bound[k]) for k in joints):
+        shrink *= 0.7
+        sweeps = {k: lock_sweep(model, path, q0, basis @ (shrink * b), (k,)) for k in joints}
+    return DirectFit(function=BernsteinCoefficient(weights=shrink * b, duration=path.duration),
+                     iterations=used, shrink=shrink, sweeps=sweeps,
+                     uncompensated=uncompensated)
