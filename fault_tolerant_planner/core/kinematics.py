@@ -13,9 +13,15 @@ Their derivatives (the Jacobian's "Hessian") have the closed form
 
     d j_P,l / d q_i = z_i x j_P,l   (i <= l),      z_l x j_P,i   (i > l),
     d j_O,l / d q_i = z_i x z_l     (i <  l),      0             (i >= l).
+
+The frames are composed by :func:`frame_chain` with the batch on the last axis, so that every
+operation works on contiguous runs of the batch; :func:`joint_frames` returns them batch-first.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+import math
+import threading
+import weakref
 
 import numpy as np
 
@@ -39,6 +45,125 @@ class JointFrames:
     rotation: np.ndarray
 
 
+@dataclass(frozen=True)
+class ChainConstants:
+    """Per-model constants of the frame chain, computed once per model.
+
+    Every entry of a link transform A_i is c_i k_c + s_i k_s + k_1 with c_i, s_i the cosine
+    and sine of theta_i + q_i and at most one of the three coefficients non-zero, so the
+    products below are exactly the entries of :func:`link_transforms`.
+
+    :ivar theta: joint angle offsets, shape (n,), rad.
+    :ivar basis: coefficients (k_c, k_s, k_1) of A_i[r, col] at [i, 4 r + col], shape
+        (n, 16, 3) (m for the translation column).
+    :ivar scalar: per joint, for single configurations: the coefficients of the entries that
+        are not always zero as Python floats (see :func:`_scalar_links`), whether the link
+        rotation is about z only (alpha = 0), and whether the link translation depends on its
+        x and y columns.
+    :ivar index: joint indices 0..n-1.
+    :ivar stop: index of the last joint if only its origin is needed (no tool offset), else -1.
+    :ivar standard: standard (True) or modified (False) DH.
+    :ivar tool: end-effector point in the last frame (m), or None when it is the origin.
+    :ivar kernels: compiled single-configuration code per healthy mask, filled by
+        :mod:`resolved_rate`.
+    """
+
+    theta: np.ndarray
+    basis: np.ndarray
+    scalar: tuple
+    index: tuple
+    stop: int
+    standard: bool
+    tool: tuple | None
+    kernels: dict = field(default_factory=dict)
+
+
+_CONSTANTS: dict = {}
+_WORKSPACE = threading.local()
+
+
+def workspace(name: str, shape: tuple[int, ...]) -> np.ndarray:
+    """Return a scratch array of ``shape``, reused by later calls with the same ``name``.
+
+    Reusing memory avoids the page faults that fresh large arrays cost on every call. The
+    contents are undefined, and the array is overwritten by the next call in the same thread:
+    it must not be returned or kept. Arrays above ``_WORKSPACE_LIMIT`` elements are not kept.
+    """
+    size = math.prod(shape)
+    storage = getattr(_WORKSPACE, name, None)
+    if storage is None or storage.size < size:
+        if size > _WORKSPACE_LIMIT:
+            return np.empty(shape)
+        storage = np.empty(max(size, 1024))
+        setattr(_WORKSPACE, name, storage)
+    return storage[:size].reshape(shape)
+
+
+_WORKSPACE_LIMIT = 1 << 20
+
+
+def _link_entries(model: ArmModel, ct, st) -> list:
+    """Entries of A_i as a row-major 4 x 4 nested list from cos/sin of the joint angles."""
+    ca, sa = np.cos(model.alpha), np.sin(model.alpha)
+    a, d = model.a, model.d
+    zero, one = np.zeros_like(ct), np.ones_like(ct)
+    if model.convention == 'standard':
+        rows = [[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st],
+                [zero, sa + zero, ca + zero, d + zero]]
+    else:
+        rows = [[ct, -st, zero, a + zero], [st * ca, ct * ca, -sa + zero, -sa * d + zero],
+                [st * sa, ct * sa, ca + zero, ca * d + zero]]
+    return rows + [[zero, zero, zero, one]]
+
+
+def chain_constants(model: ArmModel) -> ChainConstants:
+    """Return the :class:`ChainConstants` of ``model``, cached while the model lives.
+
+    Models are treated as immutable: their arrays must not be changed in place.
+    """
+    key = id(model)
+    entry = _CONSTANTS.get(key)
+    if entry is not None and entry[0]() is model:
+        return entry[1]
+    n = model.n_joints
+    zeros, ones = np.zeros(n), np.ones(n)
+    at = [np.array(_link_entries(model, c, s), dtype=float) for c, s in
+          ((zeros, zeros), (ones, zeros), (zeros, ones))]           # each (4, 4, n)
+    constant = at[0]
+    basis = np.stack([at[1] - constant, at[2] - constant, constant], axis=-1)  # (4, 4, n, 3)
+    basis = np.ascontiguousarray(np.moveaxis(basis, 2, 0).reshape(n, 16, 3))
+    standard = model.convention == 'standard'
+    planar = tuple(bool(v == 0.0) for v in model.alpha)
+    shifted = tuple(bool(np.any(basis[i, [3, 7]] != 0.0)) for i in range(n))
+    tool = tuple(model.tool.tolist()) if np.any(model.tool != 0.0) else None
+    constants = ChainConstants(theta=model.theta.copy(), basis=basis,
+                               scalar=tuple(zip(_scalar_links(basis, standard), planar,
+                                                shifted)),
+                               index=tuple(range(n)), stop=-1 if tool else n - 1,
+                               standard=standard, tool=tool)
+
+    def forget(ref, key=key):
+        if _CONSTANTS.get(key, (None,))[0] is ref:
+            del _CONSTANTS[key]
+
+    _CONSTANTS[key] = (weakref.ref(model, forget), constants)
+    return constants
+
+
+def _scalar_links(basis: np.ndarray, standard: bool) -> tuple:
+    """Per joint, the coefficients of the entries A[r, col] that are not always zero.
+
+    Standard: c A00, s A01, s A02, c A03, s A10, c A11, c A12, s A13, A21, A22, A23 (A20 = 0).
+    Modified: c A00, s A01, A03, s A10, c A11, A12, A13, s A20, c A21, A22, A23 (A02 = 0).
+    The letter says whether the entry is that coefficient times c_i, s_i or 1.
+    """
+    kind = {'c': 0, 's': 1, '1': 2}
+    layout = ('c00 s01 s02 c03 s10 c11 c12 s13 121 122 123' if standard else
+              'c00 s01 103 s10 c11 112 113 s20 c21 122 123').split()
+    return tuple(tuple(float(basis[i, 4 * int(e[1]) + int(e[2]), kind[e[0]]]) for e in layout)
+                 for i in range(basis.shape[0]))
+
+
 def link_transforms(model: ArmModel, q: np.ndarray) -> np.ndarray:
     """Homogeneous link transforms A_i(q_i) of every joint, shape (..., n, 4, 4) (m).
 
@@ -47,57 +172,86 @@ def link_transforms(model: ArmModel, q: np.ndarray) -> np.ndarray:
     being a_{i-1}, alpha_{i-1}.
     """
     theta = np.asarray(q, dtype=float) + model.theta
-    ct, st = np.cos(theta), np.sin(theta)
-    ca, sa = np.cos(model.alpha), np.sin(model.alpha)
-    a, d = model.a, model.d
-    transforms = np.zeros(theta.shape + (4, 4))
-    transforms[..., 3, 3] = 1.0
-    if model.convention == 'standard':
-        transforms[..., 0, 0] = ct
-        transforms[..., 0, 1] = -st * ca
-        transforms[..., 0, 2] = st * sa
-        transforms[..., 0, 3] = a * ct
-        transforms[..., 1, 0] = st
-        transforms[..., 1, 1] = ct * ca
-        transforms[..., 1, 2] = -ct * sa
-        transforms[..., 1, 3] = a * st
-        transforms[..., 2, 1] = sa
-        transforms[..., 2, 2] = ca
-        transforms[..., 2, 3] = d
-    else:
-        transforms[..., 0, 0] = ct
-        transforms[..., 0, 1] = -st
-        transforms[..., 0, 3] = a
-        transforms[..., 1, 0] = st * ca
-        transforms[..., 1, 1] = ct * ca
-        transforms[..., 1, 2] = -sa
-        transforms[..., 1, 3] = -sa * d
-        transforms[..., 2, 0] = st * sa
-        transforms[..., 2, 1] = ct * sa
-        transforms[..., 2, 2] = ca
-        transforms[..., 2, 3] = ca * d
-    return transforms
+    rows = _link_entries(model, np.cos(theta), np.sin(theta))
+    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+
+
+def frame_chain(model: ArmModel, q: np.ndarray, *, last_rotation: bool = True,
+                out: np.ndarray | None = None) -> np.ndarray:
+    """Frames T_0..T_n of B configurations with the batch last, shape (n + 1, 3, 4, B).
+
+    ``T[i, :, :3, b]`` is the rotation and ``T[i, :, 3, b]`` the origin (m) of frame i of
+    configuration b; T_0 is the base frame.
+
+    :param q: joint angles, shape (B, n), rad.
+    :param last_rotation: compute the rotation of frame n too; without it, and if the model
+        has no tool offset, only the origin of frame n is computed.
+    :param out: array of shape (n + 1, 3, 4, B) to write the frames to (default: a new one).
+    """
+    constants = chain_constants(model)
+    batch, n = q.shape
+    trig = workspace('trig', (n, 3, batch))
+    theta = q.T + constants.theta[:, None]
+    np.cos(theta, out=trig[:, 0])
+    np.sin(theta, out=trig[:, 1])
+    trig[:, 2] = 1.0
+    # Each entry has one non-zero term, so this product is exact whatever the summation.
+    links = np.matmul(constants.basis, trig, out=workspace('links', (n, 16, batch)))
+    links = links.reshape(n, 4, 4, batch)
+    frames = np.empty((n + 1, 3, 4, batch)) if out is None else out
+    frames[0] = 0.0
+    frames[0, 0, 0] = frames[0, 1, 1] = frames[0, 2, 2] = 1.0
+    frames[1] = links[0, :3]
+    origin_only = not last_rotation and constants.tool is None
+    for i in range(1, n):
+        if i == n - 1 and origin_only:
+            np.einsum('rkb,kb->rb', frames[i], links[i, :, 3], out=frames[i + 1, :, 3])
+        else:
+            np.einsum('rkb,kcb->rcb', frames[i], links[i], out=frames[i + 1])
+    return frames
+
+
+def _end_effector(constants: ChainConstants, last: np.ndarray) -> np.ndarray:
+    """p_e = o_n + R_n tool from the last frame (shape (3, 4, B)), shape (3, B), m."""
+    if constants.tool is None:
+        return last[:, 3]
+    tool = np.array(constants.tool)
+    return last[:, 3] + np.einsum('rkb,k->rb', last[:, :3], tool)
+
+
+def chain_axes(model: ArmModel, frames: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return joint axes, joint origins and end-effector point from :func:`frame_chain`.
+
+    :return: z_i and o_i, shape (n, 3, B) each, and p_e, shape (3, B) (m).
+    """
+    constants = chain_constants(model)
+    joints = frames[:-1] if constants.standard else frames[1:]
+    return joints[:, :, 2], joints[:, :, 3], _end_effector(constants, frames[-1])
 
 
 def joint_frames(model: ArmModel, q: np.ndarray) -> JointFrames:
     """Compose the DH transforms of ``model`` at joint angles ``q`` (shape (..., n), rad)."""
-    links = link_transforms(model, q)
-    n = model.n_joints
-    frames = np.empty(links.shape[:-3] + (n + 1, 4, 4))
-    frames[..., 0, :, :] = np.eye(4)
-    for i in range(n):
-        frames[..., i + 1, :, :] = frames[..., i, :, :] @ links[..., i, :, :]
-    # Joint i turns about z of frame i-1 (standard) or of frame i (modified).
-    joints = frames[..., :-1, :, :] if model.convention == 'standard' else frames[..., 1:, :, :]
-    last = frames[..., -1, :, :]
-    return JointFrames(axes=joints[..., :3, 2], origins=joints[..., :3, 3],
-                       end_effector=last[..., :3, 3] + last[..., :3, :3] @ model.tool,
-                       rotation=last[..., :3, :3])
+    q = np.asarray(q, dtype=float)
+    shape, n = q.shape[:-1], q.shape[-1]
+    frames = frame_chain(model, q.reshape(-1, n))
+    axes, origins, end = chain_axes(model, frames)
+
+    def batch_first(values, tail):
+        return np.ascontiguousarray(np.moveaxis(values, -1, 0)).reshape(shape + tail)
+
+    return JointFrames(axes=batch_first(axes, (n, 3)), origins=batch_first(origins, (n, 3)),
+                       end_effector=batch_first(end, (3,)),
+                       rotation=batch_first(frames[-1, :, :3], (3, 3)))
 
 
 def forward_kinematics(model: ArmModel, q: np.ndarray) -> np.ndarray:
     """End-effector position p_e(q), shape (..., 3), m."""
-    return joint_frames(model, q).end_effector
+    q = np.asarray(q, dtype=float)
+    shape, n = q.shape[:-1], q.shape[-1]
+    frames = frame_chain(model, q.reshape(-1, n), last_rotation=False)
+    end = _end_effector(chain_constants(model), frames[-1])
+    return np.ascontiguousarray(end.T).reshape(shape + (3,))
 
 
 def end_effector_pose(model: ArmModel, q: np.ndarray) -> np.ndarray:

@@ -17,6 +17,9 @@ import numpy as np
 
 from fault_tolerant_planner.core.vector3 import cross, dot
 
+_NEXT = np.array([1, 2, 0])
+_PREV = np.array([2, 0, 1])
+
 
 @dataclass(frozen=True)
 class Manipulability:
@@ -44,7 +47,7 @@ def gram_inverse_and_det(gram: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             inverse = np.linalg.inv(np.where((det > 0)[..., None, None], gram, np.nan))
         return inverse, det
     # Rows of the cofactor matrix are cross products of the other two rows.
-    cofactors = cross(gram[..., [1, 2, 0], :], gram[..., [2, 0, 1], :])
+    cofactors = cross(gram.take(_NEXT, axis=-2), gram.take(_PREV, axis=-2))
     det = dot(gram[..., 0, :], cofactors[..., 0, :])
     with np.errstate(all='ignore'):
         return np.swapaxes(cofactors, -1, -2) / det[..., None, None], det

@@ -5,8 +5,10 @@ pair then costs one batched evaluation. The optimum at each f is the feasible pa
 smallest jump. Feasibility after the lock needs a run to the end for each pair checked, so pairs
 are checked in order of increasing jump, all lock steps at once, until each has a feasible one
 (usually the first). The feasible interval [c_min, c_max] around the optimum is then found by
-bisection on the grid (about log2 G batched rounds), which assumes that the feasible set is
-an interval there; ``exhaustive=True`` checks every pair instead.
+bisection on the grid, which assumes that the feasible set is an interval there;
+``exhaustive=True`` checks every pair instead. Each batched round also checks the values that
+the next few bisection steps may need, so about log2(G) / 3 rounds suffice (see
+:func:`_search`); the result is that of the plain one-step-per-round search.
 """
 
 from dataclasses import dataclass
@@ -71,45 +73,22 @@ def sample_optimal_c(model: ArmModel, path: TaskPath, q0: np.ndarray, locked: tu
                                 c_index, step_index).feasible
 
     grid_feasible = None
+    interval = np.full((m, 2), np.nan)
     if exhaustive:
         gi, fi = np.meshgrid(np.arange(g_count), np.arange(m), indexing='ij')
         grid_feasible = check(gi.ravel(), fi.ravel()).reshape(g_count, m)
-        known = np.where(grid_feasible, 1, -1)
+        best = np.full(m, -1)
+        order = np.argsort(np.where(cand.prelock_ok, cand.jump_norm, np.inf), axis=0)
+        for j in range(m):
+            ok = np.flatnonzero(grid_feasible[order[:, j], j])
+            if ok.size:
+                best[j] = order[ok[0], j]
+                lo, hi = contiguous_run(grid_feasible[:, j], best[j])
+                interval[j] = c_grid[lo], c_grid[hi]
     else:
-        known = np.where(cand.prelock_ok, 0, -1)     # 1 feasible, -1 not, 0 unchecked
-    best = np.full(m, -1)
-    order = np.argsort(np.where(cand.prelock_ok, cand.jump_norm, np.inf), axis=0)
-    for j in range(m):
-        ok = np.flatnonzero(known[order[:, j], j] == 1)
-        if exhaustive and ok.size:
-            best[j] = order[ok[0], j]
-    rank = np.zeros(m, dtype=int)
-    while not exhaustive:
-        open_steps = [j for j in range(m) if best[j] < 0 and rank[j] < g_count
-                      and cand.prelock_ok[order[rank[j], j], j]]
-        if not open_steps:
-            break
-        ci, fi = [], []
-        for j in open_steps:
-            picks = order[rank[j]:rank[j] + batch_per_round, j]
-            picks = picks[cand.prelock_ok[picks, j]]
-            ci.extend(picks)
-            fi.extend([j] * len(picks))
-        result = check(np.array(ci), np.array(fi))
-        known[ci, fi] = np.where(result, 1, -1)
-        for j in open_steps:
-            for r in range(rank[j], min(rank[j] + batch_per_round, g_count)):
-                if known[order[r, j], j] == 1:
-                    best[j] = order[r, j]
-                    break
-            rank[j] += batch_per_round
-    interval = np.full((m, 2), np.nan)
-    if exhaustive:
-        for j in np.flatnonzero(best >= 0):
-            lo, hi = contiguous_run(grid_feasible[:, j], best[j])
-            interval[j] = c_grid[lo], c_grid[hi]
-    else:
-        interval = _bisect_intervals(known, best, cand.prelock_ok, check, c_grid)
+        best, ends = _search(cand.prelock_ok, cand.jump_norm, check, batch_per_round)
+        found = best >= 0
+        interval[found] = c_grid[ends[found]]
     has = best >= 0
     pick = np.where(has, best, zero)
     steps = np.arange(m)
@@ -121,32 +100,99 @@ def sample_optimal_c(model: ArmModel, path: TaskPath, q0: np.ndarray, locked: tu
         grid_feasible=grid_feasible)
 
 
-def _bisect_intervals(known: np.ndarray, best: np.ndarray, prelock_ok: np.ndarray, check,
-                      c_grid: np.ndarray) -> np.ndarray:
-    """Ends of the feasible grid interval around each optimum, by batched bisection."""
-    m = known.shape[1]
-    interval = np.full((m, 2), np.nan)
-    # Per lock step and side: (last known good, first known bad) grid indices.
-    good = np.tile(best[:, None], (1, 2))
-    bad = np.empty((m, 2), dtype=int)
-    for j in np.flatnonzero(best >= 0):
-        lo, hi = contiguous_run(prelock_ok[:, j], best[j])
-        bad[j] = lo - 1, hi + 1
-    active = best >= 0
+def _search(prelock_ok: np.ndarray, jump_norm: np.ndarray, check, batch_per_round: int
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """Optimum and feasible interval ends at each lock step, checking pairs in batched rounds.
+
+    Per lock step the candidates are checked in order of increasing jump, ``batch_per_round``
+    at a time, until one is feasible; then each end of its feasible grid interval is found by
+    bisection between the optimum and the first grid value outside the pre-lock-feasible run.
+    Each round also checks every grid value that the next ``_LOOKAHEAD`` bisection steps may
+    test (on both outcomes), starting from the best unchecked candidate while the optimum is
+    still open. Those extra checks only fill in feasibility values sooner, so the results are
+    those of the plain search.
+
+    :param prelock_ok: shape (G, m).  :param jump_norm: shape (G, m), rad/s.
+    :param check: ``check(c_index, step_index)`` -> feasibility of those pairs, shape (K,).
+    :return: optimum grid index per step (-1 if none is feasible), shape (m,), and grid
+        indices of the interval ends, shape (m, 2).
+    """
+    g_count, m = prelock_ok.shape
+    known = np.where(prelock_ok, 0, -1)              # 1 feasible, -1 not, 0 unchecked
+    order = np.argsort(np.where(prelock_ok, jump_norm, np.inf), axis=0)
+    best = np.full(m, -1)
+    rank = np.zeros(m, dtype=int)
+    ends = np.zeros((m, 2), dtype=int)
+    sides = {}                                       # step -> [[good, bad], [good, bad]]
     while True:
-        gap = np.abs(bad - good) > 1
-        gap &= active[:, None]
-        if not gap.any():
+        ranking = [j for j in range(m) if best[j] < 0 and rank[j] < g_count
+                   and prelock_ok[order[rank[j], j], j]]
+        pairs = set()
+        for j in ranking:
+            window = [int(c) for c in order[rank[j]:rank[j] + batch_per_round, j]
+                      if prelock_ok[c, j]]
+            pairs.update((c, j) for c in window if known[c, j] == 0)
+            if known[window[0], j] >= 0:
+                for good, bad in _sides(prelock_ok[:, j], window[0]):
+                    pairs.update((c, j) for c in _probes(good, bad, known[:, j]))
+        for j, pair in sides.items():
+            for good, bad in pair:
+                pairs.update((c, j) for c in _probes(good, bad, known[:, j]))
+        if pairs:
+            ci, fi = np.array(sorted(pairs)).T
+            known[ci, fi] = np.where(check(ci, fi), 1, -1)
+        elif not ranking:
             break
-        js, sides = np.nonzero(gap)
-        mids = (good[js, sides] + bad[js, sides]) // 2
-        unknown = known[mids, js] == 0
-        if unknown.any():
-            result = check(mids[unknown], js[unknown])
-            known[mids[unknown], js[unknown]] = np.where(result, 1, -1)
-        feasible = known[mids, js] == 1
-        good[js[feasible], sides[feasible]] = mids[feasible]
-        bad[js[~feasible], sides[~feasible]] = mids[~feasible]
-    for j in np.flatnonzero(active):
-        interval[j] = c_grid[good[j, 0]], c_grid[good[j, 1]]
-    return interval
+        for j in ranking:
+            for r in range(rank[j], min(rank[j] + batch_per_round, g_count)):
+                if known[order[r, j], j] == 1:
+                    best[j] = order[r, j]
+                    sides[j] = _sides(prelock_ok[:, j], best[j])
+                    break
+            rank[j] += batch_per_round
+        for j, pair in sides.items():
+            for side in pair:
+                _advance(side, known[:, j])
+    for j, pair in sides.items():
+        ends[j] = pair[0][0], pair[1][0]
+    return best, ends
+
+
+_LOOKAHEAD = 3
+
+
+def _sides(prelock_ok: np.ndarray, best: int) -> list[list[int]]:
+    """Bisection brackets [good, bad] below and above ``best``, bounded by the pre-lock run."""
+    lo, hi = contiguous_run(prelock_ok, best)
+    return [[int(best), lo - 1], [int(best), hi + 1]]
+
+
+def _probes(good: int, bad: int, known: np.ndarray) -> list[int]:
+    """Unchecked grid indices among the next ``_LOOKAHEAD`` bisection steps of a bracket."""
+    probes = []
+    stack = [(good, bad, _LOOKAHEAD)]
+    while stack:
+        good, bad, depth = stack.pop()
+        if abs(bad - good) <= 1 or depth == 0:
+            continue
+        mid = (good + bad) // 2
+        state = known[mid]
+        if state == 0:
+            probes.append(mid)
+            depth -= 1
+        if state >= 0:
+            stack.append((mid, bad, depth))
+        if state <= 0:
+            stack.append((good, mid, depth))
+    return probes
+
+
+def _advance(side: list[int], known: np.ndarray) -> None:
+    """Move a bracket [good, bad] by bisection as far as the known values allow (in place)."""
+    good, bad = side
+    while abs(bad - good) > 1:
+        mid = (good + bad) // 2
+        if known[mid] == 0:
+            break
+        good, bad = (mid, bad) if known[mid] == 1 else (good, mid)
+    side[:] = good, bad

@@ -24,7 +24,8 @@ import numpy as np
 
 from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.path import TaskPath
-from fault_tolerant_planner.core.resolved_rate import rate_terms
+from fault_tolerant_planner.core.resolved_rate import (
+    rate_terms_batch_last, rate_terms_single)
 
 
 def constant_table(c: np.ndarray | float, path: TaskPath) -> np.ndarray:
@@ -65,6 +66,21 @@ class HealthyRuns:
     deviation: np.ndarray
 
 
+def _terms(model: ArmModel, q: np.ndarray, xd: np.ndarray, healthy: np.ndarray
+           ) -> tuple[np.ndarray, ...]:
+    """Evaluate the rate terms at q (shape (n, B), batch last) and xd (shape (3, B) or (3, 1)).
+
+    :return: task and null (n, B), w (B,), p_e (3, B); the same numbers as
+        :func:`resolved_rate.rate_terms`.
+    """
+    if q.shape[1] == 1:
+        single = rate_terms_single(model, q[:, 0], xd[:, 0], healthy)
+        if single is not None:
+            task, null, w, end = single
+            return task[:, None], null[:, None], np.array([w]), end[:, None]
+    return rate_terms_batch_last(model, q.T, xd, healthy)
+
+
 def healthy_runs(model: ArmModel, path: TaskPath, q0: np.ndarray, c_table: np.ndarray,
                  *, last_step: int | None = None) -> HealthyRuns:
     """Run the task with every joint healthy.
@@ -82,12 +98,17 @@ def healthy_runs(model: ArmModel, path: TaskPath, q0: np.ndarray, c_table: np.nd
     qd = np.zeros((batch, n1, n))
     position = np.empty((batch, n1, 3))
     q[:, 0] = q0
+    current = np.array(q[:, 0].T)                       # q_s, batch last (n, B)
+    velocity = np.array(path.velocity.T)                # (3, N + 1)
+    c_columns = np.array(c_table.T)                     # (N + 1, B)
     for s in range(n1 - 1):
-        terms = rate_terms(model, q[:, s], path.velocity[s], healthy)
-        position[:, s] = terms.position
-        qd[:, s + 1] = terms.command(c_table[:, s])
-        q[:, s + 1] = q[:, s] + qd[:, s + 1] * path.dt
-    position[:, -1] = rate_terms(model, q[:, -1], path.velocity[n1 - 1], healthy).position
+        task, null, _, end = _terms(model, current, velocity[:, s:s + 1], healthy)
+        position[:, s] = end.T
+        command = task + c_columns[s] * null
+        qd[:, s + 1] = command.T
+        current = current + command * path.dt
+        q[:, s + 1] = current.T
+    position[:, -1] = _terms(model, current, velocity[:, n1 - 1:n1], healthy)[3].T
     return HealthyRuns(q=q, qd=qd, deviation=position - path.position[:n1])
 
 
@@ -132,47 +153,55 @@ def locked_runs(model: ArmModel, path: TaskPath, q_lock: np.ndarray, lock_step: 
     """
     n_steps = path.n_steps
     lock_step = np.asarray(lock_step, dtype=int)
+    healthy = np.asarray(healthy, dtype=bool)
     batch, n = q_lock.shape
     order = np.argsort(lock_step, kind='stable')
     start = lock_step[order]
-    q = np.array(q_lock[order], dtype=float)
-    c_sorted = c_table[order]
+    # State with the batch last, (n, B); runs sorted by lock step, so the active ones are a
+    # prefix.
+    q = np.array(q_lock[order], dtype=float).T.copy()
     rows = np.arange(batch)
-    lock_command = np.empty((batch, n))
-    max_dev = np.zeros((batch, 3))
-    max_speed = np.zeros((batch, n))
-    max_step = np.zeros((batch, n))
-    singular = np.zeros(batch, dtype=bool)
-    previous = np.zeros((batch, n))
+    c_flat = np.ascontiguousarray(c_table[order]).ravel()
+    c_base = rows * c_table.shape[1] + start
+    velocity, target = np.array(path.velocity.T), np.array(path.position.T)   # (3, N + 1)
+    lock_command = np.empty((n, batch))
+    max_dev = np.zeros((3, batch))
+    max_speed = np.zeros((n, batch))
+    max_step = np.zeros((n, batch))
+    regular = np.ones(batch, dtype=bool)
+    previous = None
     history_qd = np.full((batch, n_steps + 2, n), np.nan) if record else None
     history_q = np.full((batch, n_steps + 1, n), np.nan) if record else None
     if record:
-        history_q[rows, start] = q
-    for j in range(n_steps - int(start.min()) + 1 if batch else 0):
-        active = int(np.searchsorted(start, n_steps - j, side='right'))
+        history_q[rows, start] = q.T
+    iterations = n_steps - int(start.min()) + 1 if batch else 0
+    counts = np.searchsorted(start, n_steps - np.arange(iterations), side='right').tolist()
+    for j, active in enumerate(counts):
         s = start[:active] + j
-        terms = rate_terms(model, q[:active], path.velocity[s], healthy)
-        cmd = terms.command(c_sorted[rows[:active], s])
-        singular[:active] |= ~np.isfinite(terms.w)
-        max_speed[:active] = np.fmax(max_speed[:active], np.abs(cmd))
+        task, null, w, end = _terms(model, q[:, :active], velocity.take(s, axis=1), healthy)
+        cmd = task + c_flat.take(c_base[:active] + j) * null                 # (n, active)
+        regular[:active] &= np.isfinite(w)
+        speed = max_speed[:, :active]
+        np.fmax(speed, np.abs(cmd), out=speed)
         if j == 0:
             lock_command[:] = cmd
         else:
-            max_step[:active] = np.fmax(max_step[:active], np.abs(cmd - previous[:active]))
-        previous[:active] = cmd
-        if j > 0:
-            max_dev[:active] = np.fmax(max_dev[:active], np.abs(terms.position -
-                                                                path.position[s]))
+            change = max_step[:, :active]
+            np.fmax(change, np.abs(cmd - previous[:, :active]), out=change)
+            deviation = max_dev[:, :active]
+            np.fmax(deviation, np.abs(end - target.take(s, axis=1)), out=deviation)
+        previous = cmd
         if record:
-            history_qd[rows[:active], s + 1] = cmd
-        q[:active] = q[:active] + cmd * path.dt
+            history_qd[rows[:active], s + 1] = cmd.T
+        q[:, :active] += cmd * path.dt
         if record:
             more = s < n_steps
-            history_q[rows[:active][more], s[more] + 1] = q[:active][more]
+            history_q[rows[:active][more], s[more] + 1] = q[:, :active][:, more].T
     inverse = np.empty_like(order)
     inverse[order] = rows
     return LockedRuns(
-        lock_command=lock_command[inverse], max_deviation=max_dev[inverse],
-        max_speed=max_speed[inverse], max_step=max_step[inverse], singular=singular[inverse],
+        lock_command=lock_command.T[inverse], max_deviation=max_dev.T[inverse],
+        max_speed=max_speed.T[inverse], max_step=max_step.T[inverse],
+        singular=~regular[inverse],
         qd=None if history_qd is None else history_qd[inverse],
         q=None if history_q is None else history_q[inverse])

@@ -2,15 +2,17 @@
 
 import numpy as np
 
-_NEXT = [1, 2, 0]
-_PREV = [2, 0, 1]
+_NEXT = np.array([1, 2, 0])
+_PREV = np.array([2, 0, 1])
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross product a x b over the last axis (length 3), broadcasting the others."""
-    return a[..., _NEXT] * b[..., _PREV] - a[..., _PREV] * b[..., _NEXT]
+    a, b = np.asarray(a), np.asarray(b)
+    return a.take(_NEXT, axis=-1) * b.take(_PREV, axis=-1) - a.take(
+        _PREV, axis=-1) * b.take(_NEXT, axis=-1)
 
 
 def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Dot product over the last axis."""
-    return (a * b).sum(axis=-1)
+    return np.add.reduce(a * b, axis=-1)

@@ -1,0 +1,18 @@
+"""The offline benchmark script runs and prints its table (no timing is asserted)."""
+
+from pathlib import Path
+import subprocess
+import sys
+
+SCRIPT = Path(__file__).resolve().parent.parent / 'bench' / 'bench_offline.py'
+
+
+def test_bench_quick_run_prints_the_table():
+    out = subprocess.run([sys.executable, str(SCRIPT), '--quick'], capture_output=True,
+                         text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    header = out.stdout.splitlines()[0]
+    assert [cell.strip() for cell in header.split('|')] == [
+        'task', 'ours', 'baseline', 'ratio', 'target', 'met?']
+    assert '4.3 sampling' in out.stdout and '4.4 sweep' in out.stdout
+    assert 'tick rate_terms' in out.stdout
