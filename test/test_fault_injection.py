@@ -106,6 +106,19 @@ def test_stale_joint_states_stop_the_planner_until_they_resume(graph, scenario_4
     assert steps.max() <= scenario_43.arm.acceleration_limit[0] * 0.05 + 1e-12
 
 
+def test_bad_joint_states_are_counted_by_the_monitor(graph):
+    from fault_tolerant_planner.nodes.fault_monitor_node import FaultMonitorNode
+    graph.add(FaultMonitorNode(context=graph.context))
+    diagnostics = graph.listen('diagnostics', DiagnosticArray, 10)
+    states = graph.probe.create_publisher(JointState, 'joint_states', STREAM)
+    graph.spin_until(lambda: states.get_subscription_count(), what='monitor')
+    for msg in _bad_states(np.zeros(7)):
+        states.publish(msg)
+    graph.spin_until(lambda: _status(diagnostics, 'fault_monitor') is not None and int(dict(
+        (v.key, v.value) for v in _status(diagnostics, 'fault_monitor').values)
+        ['rejected_joint_states']) == 7, timeout_s=3, what='rejections reported')
+
+
 def test_bad_commands_are_rejected_by_the_arm(graph):
     graph.add(SimArmNode(context=graph.context, parameter_overrides=overrides(
         scenario=SCENARIO)))

@@ -55,6 +55,7 @@ class FaultMonitorNode(Node):
         self.latest_q = None
         self.locked: dict[str, float] = {}
         self.rejected = 0
+        self.rejected_states = 0
         self.last_event = 'no lock reported'
         self.locked_pub = counting_publisher(self, JointState, TOPIC_LOCKED, LATCHED)
         self.diag_pub = counting_publisher(self, DiagnosticArray, TOPIC_DIAGNOSTICS, 10,
@@ -70,6 +71,7 @@ class FaultMonitorNode(Node):
         try:
             self.latest_q, measured = joint_positions(msg, self.joint_names)
         except MessageError as exc:
+            self.rejected_states += 1
             self.get_logger().warning(f'joint state rejected: {exc}',
                                       throttle_duration_sec=1.0)
             return
@@ -126,7 +128,8 @@ class FaultMonitorNode(Node):
             self.get_clock().now().to_msg(), 'fault_monitor', 'fault_monitor', level,
             self.last_event, {'locked_joints': list(self.locked),
                               'lock_angles_rad': list(self.locked.values()),
-                              'rejected_reports': self.rejected}))
+                              'rejected_reports': self.rejected,
+                              'rejected_joint_states': self.rejected_states}))
 
 
 def main(args: list[str] | None = None) -> int:
