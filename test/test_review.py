@@ -79,13 +79,16 @@ def test_jump_agrees_with_raw_log_planner_and_simulate(name, demo_runs, capsys, 
     dt = figures['jump']['dt_s']
     assert dt == pytest.approx(0.05, rel=0.02)
     np.testing.assert_allclose(jump['commanded']['accel_rad_s2'], raw / dt, rtol=1e-12)
-    # The open-loop model of the same lock step: the norm and the large joints within 20 %.
+    # The step-by-step model of the same lock: the norm and the large joints within 20 %.
     predicted = simulated_jump(folder, switch, name == 'c0', tmp_path, summary)
     assert jump['commanded']['norm_rad_s'] == pytest.approx(np.linalg.norm(predicted),
                                                             rel=0.2)
     large = np.abs(predicted) >= 0.25 * np.linalg.norm(predicted)
     assert large[1] and large.sum() >= 2
     np.testing.assert_allclose(commanded[large], predicted[large], rtol=0.2)
+    # Every joint, against 20 % of the jump's norm: the small components (1e-4 rad/s) move
+    # with the real-time jitter of the closed loop, so a relative bound says nothing there.
+    assert np.all(np.abs(commanded - predicted) <= 0.2 * np.linalg.norm(predicted))
     # The sim arm integrates the commands: the measured jump is the commanded one, and
     # the locked joint's measured velocity goes from its last value to zero.
     measured = np.array(jump['measured']['jump_rad_s'])
