@@ -9,6 +9,7 @@ import argparse
 import csv
 import json
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -43,8 +44,6 @@ def _progress_bar(stage: str, fraction: float) -> None:
 
 def run_precompute(args: argparse.Namespace) -> int:
     """Make c_k(t) (paper: samples then fit; direct: optimised); write the c_k(t) file."""
-    from dataclasses import replace
-
     from fault_tolerant_planner.core.coefficient_file import ANY_JOINT, direct_file_data
     from fault_tolerant_planner.tools.pipeline import direct_lock, recoverable_joints
     scenario = load_scenario(config_file(args.scenario))
@@ -100,7 +99,6 @@ def _weights(text: str | None, names: list[str]):
     """``joint_1=2,joint_2=1`` as weights in the order of ``names`` (None: default)."""
     if not text:
         return None
-    import numpy as np
     given = {}
     for item in text.split(','):
         name, _, value = item.partition('=')
