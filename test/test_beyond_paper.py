@@ -44,6 +44,18 @@ def test_direct_c_beats_the_paper_method_without_a_new_jump(direct, scenario_43)
     np.testing.assert_allclose(direct.function([0.0, 12.0]), 0.0, atol=1e-18)
 
 
+def test_worst_case_objective(direct, scenario_43):
+    sc = scenario_43
+    worst = fit_direct(sc.arm, sc.path(), sc.start_configuration, [1],
+                       threshold=sc.position_threshold, objective='max')
+    assert worst.objective == 'max'
+    # It minimises the worst lock, so it does no worse there than the mean objective.
+    assert worst.sweeps[1].jump_norm.max() <= direct.sweeps[1].jump_norm.max() * (1 + 1e-6)
+    assert worst.sweeps[1].jump_norm.max() < 0.2 * worst.uncompensated[1].jump_norm.max()
+    with pytest.raises(ValueError):
+        fit_direct(sc.arm, sc.path(), sc.start_configuration, [1], objective='median')
+
+
 def test_direct_file_round_trip_and_planner_use(direct, scenario_43, tmp_path):
     sc = scenario_43
     out = tmp_path / 'direct.yaml'

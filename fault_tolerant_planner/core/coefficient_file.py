@@ -87,7 +87,8 @@ def direct_file_data(scenario: Scenario, fit: DirectFit, *, locked_joint: str,
         'locked_joint': locked_joint, 'joints_considered': list(joints),
         'bernstein': {'degree': fit.function.degree, 'duration': fit.function.duration,
                       'weights': [float(b) for b in fit.function.weights]},
-        'fit': {'iterations': fit.iterations, 'shrink': fit.shrink},
+        'fit': {'iterations': fit.iterations, 'shrink': fit.shrink,
+                'objective': fit.objective},
     }
     if verification is not None:
         data['verification'] = verification

@@ -21,7 +21,10 @@ shrunk towards 0 until, at every lock time, the deviation is within the position
 
 For a lock of an unknown joint the default weight of joint k is 1 / (its mean jump with
 c = 0), so the objective is the mean *relative* jump: otherwise the locks with large jumps that
-compensation cannot reduce decide c(t) alone.
+compensation cannot reduce decide c(t) alone. ``objective='max'`` minimises the worst weighted
+jump instead (the max over t of eq. 27/30 itself), through the smooth maximum
+(1/beta) log sum exp(beta m), which is convex in b like the mean; beta is set so that the
+smoothing is about 1 % of the initial worst jump.
 """
 
 from dataclasses import dataclass
@@ -79,6 +82,7 @@ class DirectFit:
     :ivar shrink: factor applied to b to meet the position threshold (1: none).
     :ivar sweeps: exact sweep per joint considered, {joint index: SweepResult}.
     :ivar uncompensated: the same with c = 0.
+    :ivar objective: ``'mean'`` or ``'max'``.
     """
 
     function: BernsteinCoefficient
@@ -86,6 +90,7 @@ class DirectFit:
     shrink: float
     sweeps: dict
     uncompensated: dict
+    objective: str = 'mean'
 
 
 def _jump_model(model: ArmModel, path: TaskPath, q0: np.ndarray, c_of_t: np.ndarray,
@@ -111,14 +116,26 @@ def _jump_model(model: ArmModel, path: TaskPath, q0: np.ndarray, c_of_t: np.ndar
 
 
 def _solve_surrogate(constants: np.ndarray, matrices: np.ndarray, joint_weights: np.ndarray,
-                     start: np.ndarray) -> np.ndarray:
-    """Minimise the weighted mean of ||constant + matrix @ b|| over (joint, step); convex."""
-    weights = joint_weights[:, None] / (joint_weights.sum() * constants.shape[1])
+                     start: np.ndarray, worst: bool = False) -> np.ndarray:
+    """Minimise the weighted mean (or smooth max) of ||constant + matrix @ b||; convex."""
     scale = 1e-3     # b is of order 1e-4: optimise x = b / scale, of order 0.1
+    if worst:
+        weights = np.broadcast_to(joint_weights[:, None], constants.shape[:2])
+        initial = weights * np.linalg.norm(constants + matrices @ start, axis=-1)
+        beta = np.log(initial.size) / (0.01 * initial.max())
+    else:
+        weights = joint_weights[:, None] / (joint_weights.sum() * constants.shape[1])
 
     def objective(x: np.ndarray) -> tuple[float, np.ndarray]:
         residual = constants + matrices @ (x * scale)
         norm = np.sqrt(np.sum(residual**2, axis=-1) + SMOOTHING**2)
+        if worst:
+            value = weights * norm
+            share = np.exp(beta * (value - value.max()))
+            total = share.sum()
+            factor = weights * share / total / norm
+            return (float(value.max() + np.log(total) / beta),
+                    np.einsum('kf,kfi,kfip->p', factor, residual, matrices) * scale)
         gradient = np.einsum('kf,kfi,kfip->p', weights / norm, residual, matrices) * scale
         return float(np.sum(weights * norm)), gradient
 
@@ -129,14 +146,22 @@ def _solve_surrogate(constants: np.ndarray, matrices: np.ndarray, joint_weights:
 
 def fit_direct(model: ArmModel, path: TaskPath, q0: np.ndarray, joints: list[int], *,
                joint_weights: np.ndarray | None = None, degree: int = 6,
-               threshold: np.ndarray | None = None, iterations: int = 6) -> DirectFit:
-    """Optimise c(t) for the mean jump over every lock step of ``joints`` (weighted).
+               threshold: np.ndarray | None = None, iterations: int | None = None,
+               objective: str = 'mean') -> DirectFit:
+    """Optimise c(t) for the mean (or worst) jump over every lock step of ``joints``.
 
     :param joints: indices of the joints whose lock is considered.
     :param joint_weights: weight per joint (default: 1 / mean jump with c = 0).
+    :param objective: ``'mean'`` or ``'max'`` of the weighted jumps.
+    :param iterations: outer iterations at most (default 6 for the mean, 15 for the max, whose
+        smoothing is refined at each).
     :param degree: Bernstein degree p.
     :param threshold: l of eq. (26), shape (3,), m; None: no check.
     """
+    if objective not in ('mean', 'max'):
+        raise ValueError(f"objective must be 'mean' or 'max', got {objective!r}")
+    worst = objective == 'max'
+    iterations = (15 if worst else 6) if iterations is None else iterations
     zero = np.zeros(path.n_steps + 1)
     uncompensated = {k: lock_sweep(model, path, q0, zero, (k,)) for k in joints}
     if joint_weights is None:
@@ -147,6 +172,9 @@ def fit_direct(model: ArmModel, path: TaskPath, q0: np.ndarray, joints: list[int
 
     def exact(b: np.ndarray) -> tuple[float, dict]:
         sweeps = {k: lock_sweep(model, path, q0, basis @ b, (k,)) for k in joints}
+        if worst:
+            return max(w * float(sweeps[k].jump_norm.max())
+                       for w, k in zip(joint_weights, joints)), sweeps
         value = sum(w * sweeps[k].average_jump for w, k in zip(joint_weights, joints))
         return value / joint_weights.sum(), sweeps
 
@@ -155,7 +183,7 @@ def fit_direct(model: ArmModel, path: TaskPath, q0: np.ndarray, joints: list[int
     best, used = b, 0
     for used in range(1, iterations + 1):
         constants, matrices = _jump_model(model, path, q0, basis @ b, joints, basis)
-        new = _solve_surrogate(constants, matrices, joint_weights, b)
+        new = _solve_surrogate(constants, matrices, joint_weights, b, worst)
         value, sweeps = exact(new)
         if value < best_value:     # the fixed point can overshoot: keep the best exact run
             best, best_value, best_sweeps = new, value, sweeps
@@ -172,4 +200,4 @@ def fit_direct(model: ArmModel, path: TaskPath, q0: np.ndarray, joints: list[int
         sweeps = {k: lock_sweep(model, path, q0, basis @ (shrink * b), (k,)) for k in joints}
     return DirectFit(function=BernsteinCoefficient(weights=shrink * b, duration=path.duration),
                      iterations=used, shrink=shrink, sweeps=sweeps,
-                     uncompensated=uncompensated)
+                     uncompensated=uncompensated, objective=objective)

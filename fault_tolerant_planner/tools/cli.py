@@ -60,7 +60,8 @@ def run_precompute(args: argparse.Namespace) -> int:
         else:
             joints, left_out = [scenario.lock_index], []
         weights = _weights(args.weights, [names[k] for k in joints])
-        fit = direct_lock(scenario, joints, weights=weights, degree=args.degree)
+        fit = direct_lock(scenario, joints, weights=weights, degree=args.degree,
+                          objective=args.objective)
         verification = {names[k]: _verification(fit.uncompensated[k], fit.sweeps[k])
                         for k in joints}
         data = direct_file_data(scenario, fit, locked_joint=joint,
@@ -217,6 +218,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help='paper: sample optimal constants and fit (Section 3.3); direct: '
                      'optimise c(t) for the mean jump over every lock time')
     pre.add_argument('--degree', type=int, default=6, help='Bernstein degree (direct)')
+    pre.add_argument('--objective', choices=('mean', 'max'), default='mean',
+                     help='direct: minimise the mean or the worst (weighted) jump')
     pre.add_argument('--weights', help='joint weights for --joint any, e.g. joint_1=1,'
                      'joint_2=2 (default: 1 / each joint\'s uncompensated mean jump)')
     pre.add_argument('--out', required=True, help='c_k(t) YAML file to write')

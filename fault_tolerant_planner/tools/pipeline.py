@@ -82,8 +82,8 @@ def recoverable_joints(scenario: Scenario) -> tuple[list[int], list[int]]:
 
 
 def direct_lock(scenario: Scenario, joints: list[int], *, weights: np.ndarray | None = None,
-                degree: int = 6) -> DirectFit:
-    """c(t) optimised directly for the mean jump over every lock time of ``joints``."""
+                degree: int = 6, objective: str = 'mean') -> DirectFit:
+    """c(t) optimised directly for the mean (or worst) jump over every lock time."""
     return fit_direct(scenario.arm, scenario.path(), scenario.start_configuration, joints,
                       joint_weights=weights, degree=degree,
-                      threshold=scenario.position_threshold)
+                      threshold=scenario.position_threshold, objective=objective)
