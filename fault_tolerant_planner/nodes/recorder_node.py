@@ -54,9 +54,9 @@ from rclpy.qos import (
     DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy)
 
 from fault_tolerant_planner.nodes.qos import TOPIC_DIAGNOSTICS
-from fault_tolerant_planner.recording.bag_writer import (
-    BagWriter, INT64_MAX, OfferedQos, RecordingError)
+from fault_tolerant_planner.recording.bag_writer import BagWriter, RecordingError
 from fault_tolerant_planner.recording.message_definitions import ENCODING_UNKNOWN
+from fault_tolerant_planner.recording.rosbag2_yaml import INT64_MAX, OfferedQos
 
 NODE_NAME = 'recorder'
 DEFAULT_SKIPPED_TOPICS = frozenset({'/rosout', '/parameter_events'})

@@ -34,10 +34,11 @@ from mcap.data_stream import RecordBuilder
 from mcap.records import DataEnd, Footer
 from mcap.writer import __version__ as mcap_version
 from mcap.writer import CompressionType, Writer
-import yaml
 
 from fault_tolerant_planner.recording.message_definitions import (
     get_message_definition, MessageDefinition)
+from fault_tolerant_planner.recording.rosbag2_yaml import (
+    dump_yaml, INT64_MAX, is_int_in, OfferedQos, serialize_qos_profiles)
 
 PROFILE = 'ros2'
 LIBRARY = f'mcap-python {mcap_version}; fault_tolerant_planner recording'
@@ -45,101 +46,13 @@ METADATA_VERSION = 9
 METADATA_FILE = 'metadata.yaml'
 STORAGE_IDENTIFIER = 'mcap'
 SERIALIZATION_FORMAT = 'cdr'
-INT64_MAX = 2 ** 63 - 1
-NS_PER_S = 1_000_000_000
-# rmw's RMW_DURATION_INFINITE, as publishers of most middlewares report it.
-DURATION_INFINITE_NS = INT64_MAX
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 
 _COMPRESSIONS = {
     'none': CompressionType.NONE, 'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
 }
-_ANY = ('system_default', 'best_available', 'unknown')
-_POLICIES = {
-    'history': ('system_default', 'keep_last', 'keep_all', 'unknown'),
-    'reliability': ('reliable', 'best_effort') + _ANY,
-    'durability': ('transient_local', 'volatile') + _ANY,
-    'liveliness': ('automatic', 'manual_by_topic') + _ANY,
-}
-
-
 class RecordingError(RuntimeError):
     """A bag cannot be created or written."""
-
-
-@dataclass(frozen=True)
-class OfferedQos:
-    """A publisher's offered QoS profile; policies are rmw's strings, durations int ns."""
-
-    history: str = 'keep_last'
-    depth: int = 10
-    reliability: str = 'reliable'
-    durability: str = 'volatile'
-    deadline_ns: int = 0
-    lifespan_ns: int = 0
-    liveliness: str = 'system_default'
-    liveliness_lease_duration_ns: int = 0
-    avoid_ros_namespace_conventions: bool = False
-
-    def __post_init__(self) -> None:
-        """Reject unknown policy strings and durations that are not int ns >= 0."""
-        for policy, allowed in _POLICIES.items():
-            if getattr(self, policy) not in allowed:
-                raise ValueError(f'{policy} {getattr(self, policy)!r} not one of {allowed}')
-        for name in ('depth', 'deadline_ns', 'lifespan_ns', 'liveliness_lease_duration_ns'):
-            value = getattr(self, name)
-            if not _is_int_in(value, 0, INT64_MAX):
-                raise ValueError(f'{name} must be an int >= 0, got {value!r}')
-
-    def to_yaml_dict(self) -> dict[str, object]:
-        """Return the profile as rosbag2 Jazzy encodes it (``rosbag2_storage/qos.cpp``)."""
-        def rmw_time(duration_ns: int) -> dict[str, int]:
-            return {'sec': duration_ns // NS_PER_S, 'nsec': duration_ns % NS_PER_S}
-        return {
-            'history': self.history, 'depth': self.depth,
-            'reliability': self.reliability, 'durability': self.durability,
-            'deadline': rmw_time(self.deadline_ns), 'lifespan': rmw_time(self.lifespan_ns),
-            'liveliness': self.liveliness,
-            'liveliness_lease_duration': rmw_time(self.liveliness_lease_duration_ns),
-            'avoid_ros_namespace_conventions': self.avoid_ros_namespace_conventions,
-        }
-
-
-def _is_int_in(value: object, low: int, high: int) -> bool:
-    return isinstance(value, int) and not isinstance(value, bool) and low <= value <= high
-
-
-class _Rosbag2Dumper(yaml.SafeDumper):
-    """Emit YAML shaped like yaml-cpp's: indented sequences, ``~``, ``""``, no aliases."""
-
-    def increase_indent(self, flow: bool = False, indentless: bool = False) -> None:
-        return super().increase_indent(flow, False)
-
-    def ignore_aliases(self, data: object) -> bool:
-        return True
-
-
-def _represent_str(dumper: yaml.SafeDumper, value: str) -> yaml.ScalarNode:
-    if value == '':
-        return dumper.represent_scalar('tag:yaml.org,2002:str', '', style='"')
-    return dumper.represent_str(value)
-
-
-_Rosbag2Dumper.add_representer(
-    type(None), lambda dumper, _: dumper.represent_scalar('tag:yaml.org,2002:null', '~'))
-_Rosbag2Dumper.add_representer(str, _represent_str)
-
-
-def dump_yaml(data: object) -> str:
-    """Dump ``data`` as block YAML in rosbag2's layout, without a trailing newline."""
-    text = yaml.dump(data, Dumper=_Rosbag2Dumper, sort_keys=False, default_flow_style=False,
-                     allow_unicode=True, width=1 << 30)
-    return text.rstrip('\n')
-
-
-def serialize_qos_profiles(profiles: Sequence[OfferedQos]) -> str:
-    """Serialize profiles as the ``offered_qos_profiles`` channel metadata string."""
-    return dump_yaml([profile.to_yaml_dict() for profile in profiles])
 
 
 def _reason(error: OSError) -> str:
@@ -385,7 +298,7 @@ class BagWriter:
         if not (type(log_time_ns) is int and type(publish_time_ns) is int  # the fast path
                 and 0 <= log_time_ns <= INT64_MAX and 0 <= publish_time_ns <= INT64_MAX):
             for value in (log_time_ns, publish_time_ns):
-                if not _is_int_in(value, 0, INT64_MAX):
+                if not is_int_in(value, 0, INT64_MAX):
                     raise RecordingError(f'times must be int nanoseconds >= 0, got {value!r}')
         with self._lock:
             if self._finished:
