@@ -105,6 +105,18 @@ class PlannerNode(Node):
         self.q_stamp = msg.header.stamp
         self.q_received_ns = self.get_clock().now().nanoseconds
 
+    def _measurement_age_s(self, now) -> float:
+        """Age of the latest joint state, s.
+
+        From its stamp, or from its receive time where the stamp is unset or implausible
+        (zero, in the future, or older than the stale timeout).
+        """
+        stamped_ns = self.q_stamp.sec * 10**9 + self.q_stamp.nanosec
+        age_s = (now.nanoseconds - stamped_ns) * 1e-9
+        if stamped_ns == 0 or not 0.0 <= age_s <= self.state_timeout_s:
+            age_s = (now.nanoseconds - self.q_received_ns) * 1e-9
+        return age_s
+
     def on_locked(self, msg: JointState) -> None:
         """Switch to the reduced Jacobian of the reported locked set from the next tick."""
         unknown = [n for n in msg.name if n not in self.joint_names]
@@ -129,9 +141,8 @@ class PlannerNode(Node):
                                         f'{age_s:.2f} s (timeout {self.state_timeout_s} s)')
             self.get_logger().warning(command.reason, throttle_duration_sec=1.0)
         else:
-            measured_ns = self.q_stamp.sec * 10**9 + self.q_stamp.nanosec
             command = self.planner.step(self.tick, self.q,
-                                        measurement_age_s=(now.nanoseconds - measured_ns) * 1e-9)
+                                        measurement_age_s=self._measurement_age_s(now))
             self.tick += 1
         if command.mode != self.last_mode:
             self.get_logger().info(f'mode {command.mode}' + (f': {command.reason}'
