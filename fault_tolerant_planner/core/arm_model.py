@@ -11,9 +11,9 @@ theta_i is a constant offset added to the joint angle q_i. The end-effector poin
 expressed in the last frame.
 """
 
+from dataclasses import dataclass, field
 import hashlib
 import json
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np

@@ -13,10 +13,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from fault_tolerant_planner.core.config_fields import (
-    as_float, load_yaml_mapping, require)
-from fault_tolerant_planner.core.errors import ConfigError
+from fault_tolerant_planner.core.config_fields import as_float, load_yaml_mapping, require
 from fault_tolerant_planner.core.direct_fit import BernsteinCoefficient, DirectFit
+from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.fitting import CoefficientFunction, Fit
 from fault_tolerant_planner.core.sampling import SampleSet
 from fault_tolerant_planner.core.scenario import Scenario

@@ -1,7 +1,7 @@
 """Validated reads of fields from parsed YAML mappings; every failure names the field."""
 
-import math
 from collections.abc import Mapping
+import math
 from pathlib import Path
 from typing import Any
 

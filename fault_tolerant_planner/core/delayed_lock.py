@@ -55,7 +55,7 @@ class LoopRun:
 
     @property
     def max_deviation(self) -> np.ndarray:
-        """max |p_e - x_d| per axis, shape (3,), m."""
+        """Max |p_e - x_d| per axis, shape (3,), m."""
         return np.abs(self.deviation).max(axis=0)
 
 

@@ -10,7 +10,8 @@ B_j,p the Bernstein basis of degree p (well conditioned on [0, 1]), so there is 
 segment points and no new jump in a lock-free run. The objective is the mean over lock steps
 f = 1..N (and over joints k with weights, for a lock of an unknown joint) of
 
-    || ~qd_{f+1} - qd_f || = || task_k(q_f) + c_f null_k(q_f) - task(q_{f-1}) - c_{f-1} null(q_{f-1}) ||
+    || ~qd_{f+1} - qd_f ||
+        = || task_k(q_f) + c_f null_k(q_f) - task(q_{f-1}) - c_{f-1} null(q_{f-1}) ||
 
 With the configurations held at those of the current c(t), each jump is affine in b and the
 mean of norms is convex; it is minimised (BFGS, analytic gradient), the run is redone with the
@@ -44,7 +45,7 @@ SMOOTHING = 1e-9   # rad/s: ||r|| is replaced by sqrt(||r||^2 + SMOOTHING^2) in 
 
 
 def bernstein_basis(times: np.ndarray, duration: float, degree: int) -> np.ndarray:
-    """tau (1 - tau) B_j,p(tau) at the given times, shape (len(times), degree + 1)."""
+    """Basis tau (1 - tau) B_j,p(tau) at the given times, shape (len(times), degree + 1)."""
     tau = np.clip(np.asarray(times, dtype=float) / duration, 0.0, 1.0)
     j = np.arange(degree + 1)
     bernstein = comb(degree, j) * tau[:, None] ** j * (1.0 - tau[:, None]) ** (degree - j)

@@ -21,7 +21,7 @@ from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.path import TaskPath
 from fault_tolerant_planner.core.resolved_rate import rate_terms
 from fault_tolerant_planner.core.simulation import (
-    HealthyRuns, constant_table, healthy_runs, locked_runs)
+    constant_table, healthy_runs, HealthyRuns, locked_runs)
 
 
 @dataclass(frozen=True)

@@ -54,7 +54,7 @@ def gram_inverse_and_det(gram: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def manipulability(jacobian: np.ndarray) -> np.ndarray:
-    """w = sqrt(det(J J^T)) of Jacobians of shape (..., r, m); 0 where J loses rank."""
+    """Manipulability sqrt(det(J J^T)) of Jacobians (..., r, m); 0 where J loses rank."""
     det = np.linalg.det(jacobian @ np.swapaxes(jacobian, -1, -2))
     return np.sqrt(np.clip(det, 0.0, None))
 

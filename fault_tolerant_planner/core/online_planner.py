@@ -20,7 +20,7 @@ from fault_tolerant_planner.core.kinematics import joint_frames, position_jacobi
 from fault_tolerant_planner.core.path import TaskPath
 from fault_tolerant_planner.core.resolved_rate import rate_terms
 from fault_tolerant_planner.core.safe_command import (
-    TASK_DIMENSION, SafetySettings, damped_task_velocity, limit_scale)
+    damped_task_velocity, limit_scale, SafetySettings, TASK_DIMENSION)
 
 TRACKING, REDUCED, FINISHED = 'tracking', 'reduced', 'finished'
 DAMPED, INFEASIBLE, STALE = 'damped', 'infeasible', 'stale'
@@ -162,4 +162,3 @@ class OnlinePlanner:
                                         if position is None else position), c=c, mode=mode,
                        locked=self._locked, jump=jump, scale=scale, sigma_min=sigma_min,
                        reason=reason)
-

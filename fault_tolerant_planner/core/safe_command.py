@@ -4,7 +4,8 @@
   the task Jacobian, the pseudoinverse is replaced by damped least squares (Nakamura and
   Hanafusa 1986; damping after Maciejewski and Klein 1988):
 
-      qd = J^T (J J^T + lambda^2 I)^-1 xd,    lambda^2 = (1 - (sigma_min / sigma_0)^2) lambda_max^2,
+      qd = J^T (J J^T + lambda^2 I)^-1 xd,
+      lambda^2 = (1 - (sigma_min / sigma_0)^2) lambda_max^2,
 
   and the null-space term is dropped (its gradient of w is meaningless there). Fewer than
   three healthy joints cannot follow a 3-D position at all: the command is zero.

@@ -5,9 +5,9 @@ with their unit in the key (``start_configuration_deg`` or ``start_configuration
 other quantity is SI (m, s, rad).
 """
 
+from dataclasses import dataclass
 import hashlib
 import json
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +17,7 @@ from fault_tolerant_planner.core.config_fields import (
     as_float, as_vector, load_yaml_mapping, require)
 from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.kinematics import forward_kinematics
-from fault_tolerant_planner.core.path import TaskPath, straight_line_path
+from fault_tolerant_planner.core.path import straight_line_path, TaskPath
 
 
 @dataclass(frozen=True)

@@ -2,10 +2,10 @@
 
 import math
 
-import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped
+import numpy as np
 from sensor_msgs.msg import JointState
 
 
@@ -39,8 +39,8 @@ def joint_positions(msg: JointState, joint_names: tuple[str, ...], *,
     position = np.array([msg.position[i] for i in index], dtype=float)
     velocity = (np.array([msg.velocity[i] for i in index], dtype=float)
                 if len(msg.velocity) else None)
-    if not np.all(np.isfinite(position)) or (velocity is not None
-                                              and not np.all(np.isfinite(velocity))):
+    finite_velocity = velocity is None or bool(np.all(np.isfinite(velocity)))
+    if not np.all(np.isfinite(position)) or not finite_velocity:
         raise MessageError('non-finite position or velocity')
     return position, velocity
 

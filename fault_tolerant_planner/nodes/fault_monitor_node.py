@@ -14,7 +14,7 @@ from fault_tolerant_planner.core.arm_model import load_arm_model
 from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.lock_detector import LockDetector
 from fault_tolerant_planner.nodes.conversions import (
-    MessageError, diagnostics, joint_positions, joint_state)
+    diagnostics, joint_positions, joint_state, MessageError)
 from fault_tolerant_planner.nodes.node_support import counting_publisher, declare, run_node
 from fault_tolerant_planner.nodes.qos import (
     EVENT, LATCHED, STREAM, TOPIC_COMMANDS, TOPIC_DIAGNOSTICS, TOPIC_LOCK, TOPIC_LOCKED,

@@ -1,13 +1,13 @@
 """Parameter declaration and the Jazzy main loop shared by the nodes."""
 
+from collections import Counter
+from collections.abc import Callable
 import json
 import signal
 import sys
-from collections import Counter
-from collections.abc import Callable
 
-import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 

@@ -1,9 +1,12 @@
-"""Planner: publishes compensated joint-velocity commands at a fixed rate from the measured
-configuration, switching to the reduced Jacobian when the fault monitor reports a lock."""
+"""Planner node: compensated joint-velocity commands at a fixed rate.
 
-import numpy as np
+Commands are computed from the measured configuration; the planner switches to the reduced
+Jacobian when the fault monitor reports a lock.
+"""
+
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped
+import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -11,11 +14,10 @@ from std_msgs.msg import Float64
 from fault_tolerant_planner.core.coefficient_file import load_coefficient_file
 from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.feedback import DEFAULT_GAIN
-from fault_tolerant_planner.core.online_planner import (
-    DAMPED, INFEASIBLE, STALE, OnlinePlanner)
+from fault_tolerant_planner.core.online_planner import DAMPED, INFEASIBLE, OnlinePlanner, STALE
 from fault_tolerant_planner.core.scenario import load_scenario
 from fault_tolerant_planner.nodes.conversions import (
-    MessageError, diagnostics, joint_positions, joint_state, point_stamped)
+    diagnostics, joint_positions, joint_state, MessageError, point_stamped)
 from fault_tolerant_planner.nodes.node_support import counting_publisher, declare, run_node
 from fault_tolerant_planner.nodes.qos import (
     LATCHED, STREAM, TOPIC_ACTUAL, TOPIC_COEFFICIENT, TOPIC_COMMANDS, TOPIC_DESIRED,
@@ -56,7 +58,7 @@ class PlannerNode(Node):
         path = scenario.path()
         if abs(self.rate_hz * scenario.control_interval - 1.0) > 1e-9:
             self.get_logger().warning(
-                f'rate_hz {self.rate_hz} differs from the scenario\'s control interval '
+                f"rate_hz {self.rate_hz} differs from the scenario's control interval "
                 f'{scenario.control_interval} s that c_k(t) was made for')
         if ck_file:
             ck = load_coefficient_file(config_file(ck_file), scenario=scenario)
@@ -145,8 +147,8 @@ class PlannerNode(Node):
                                         measurement_age_s=self._measurement_age_s(now))
             self.tick += 1
         if command.mode != self.last_mode:
-            self.get_logger().info(f'mode {command.mode}' + (f': {command.reason}'
-                                                              if command.reason else ''))
+            detail = f': {command.reason}' if command.reason else ''
+            self.get_logger().info(f'mode {command.mode}{detail}')
             self.last_mode = command.mode
         stamp = now.to_msg()
         self.command_pub.publish(joint_state(self.joint_names, command.position,

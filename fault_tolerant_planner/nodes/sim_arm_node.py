@@ -1,8 +1,11 @@
-"""Simulated arm: integrates commanded joint velocities, publishes joint states, and freezes a
-joint when a lock is injected on ``fault/joint_lock`` (the simulated hardware fault)."""
+"""Simulated arm node: integrates commanded joint velocities and publishes joint states.
 
-import numpy as np
+A joint reported on ``fault/joint_lock`` freezes at its current angle (the simulated hardware
+fault).
+"""
+
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -10,7 +13,7 @@ from std_msgs.msg import String
 from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.scenario import load_scenario
 from fault_tolerant_planner.nodes.conversions import (
-    MessageError, diagnostics, joint_positions, joint_state)
+    diagnostics, joint_positions, joint_state, MessageError)
 from fault_tolerant_planner.nodes.node_support import counting_publisher, declare, run_node
 from fault_tolerant_planner.nodes.qos import (
     EVENT, STREAM, TOPIC_COMMANDS, TOPIC_DIAGNOSTICS, TOPIC_LOCK, TOPIC_STATES)

@@ -51,6 +51,8 @@ MCAP_MAGIC = b'\x89MCAP0\r\n'
 _COMPRESSIONS = {
     'none': CompressionType.NONE, 'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
 }
+
+
 class RecordingError(RuntimeError):
     """A bag cannot be created or written."""
 

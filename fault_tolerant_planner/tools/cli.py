@@ -1,16 +1,18 @@
-"""ftplanner: offline planning, reproduction of the paper, and single runs.
+"""ftplanner: offline planning, reproduction of the paper, closed-loop runs and their review.
 
-Subcommands: ``precompute`` (sample and fit c_k(t), write the file the planner node loads),
-``reproduce`` (the paper's Sections 4.2-4.4 side by side with its values), ``simulate``
-(one run as CSV) and ``demo`` (the ROS nodes in closed loop with a lock, recorded to MCAP). Units: s, rad, rad/s, m; c in rad^2/(m^3 s).
+Subcommands: ``precompute`` (make c_k(t) and write the file the planner node loads),
+``reproduce`` (the paper's Sections 4.2-4.4 side by side with its values), ``report`` (the
+extensions beyond the paper), ``simulate`` (one run as CSV), ``demo`` (the ROS nodes in closed
+loop with a lock, recorded to MCAP) and ``review`` (a recording read back). Units: s, rad,
+rad/s, m; c in rad^2/(m^3 s).
 """
 
 import argparse
 import csv
-import json
-import sys
 from dataclasses import replace
+import json
 from pathlib import Path
+import sys
 
 import numpy as np
 
@@ -212,7 +214,7 @@ def build_parser() -> argparse.ArgumentParser:
     pre = sub.add_parser('precompute', help='sample and fit c_k(t), write the c_k(t) file')
     pre.add_argument('--scenario', default='scenario_4_3.yaml',
                      help='scenario YAML (a name in config/ or a path)')
-    pre.add_argument('--joint', help='locked joint (default: the scenario\'s lock.joint), '
+    pre.add_argument('--joint', help="locked joint (default: the scenario's lock.joint), "
                      'or "any" for a lock of an unknown joint (direct method)')
     pre.add_argument('--method', choices=('paper', 'direct'), default='paper',
                      help='paper: sample optimal constants and fit (Section 3.3); direct: '
@@ -221,11 +223,11 @@ def build_parser() -> argparse.ArgumentParser:
     pre.add_argument('--objective', choices=('mean', 'max'), default='mean',
                      help='direct: minimise the mean or the worst (weighted) jump')
     pre.add_argument('--weights', help='joint weights for --joint any, e.g. joint_1=1,'
-                     'joint_2=2 (default: 1 / each joint\'s uncompensated mean jump)')
+                     "joint_2=2 (default: 1 / each joint's uncompensated mean jump)")
     pre.add_argument('--out', required=True, help='c_k(t) YAML file to write')
     pre.add_argument('--quiet', action='store_true', help='no progress bar')
     pre.set_defaults(run=run_precompute)
-    rep = sub.add_parser('reproduce', help='the paper\'s Sections 4.2-4.4')
+    rep = sub.add_parser('reproduce', help="the paper's Sections 4.2-4.4")
     rep.add_argument('--json', action='store_true', help='print one JSON object')
     rep.add_argument('--plots', metavar='DIR', help='write Figures 5-9 as PNG files')
     rep.set_defaults(run=run_reproduce)
@@ -244,7 +246,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument('--feedback-gain', type=float, default=0.0, metavar='K',
                      help='task-space feedback gain, 1/s (default 0: open loop as the paper)')
     sim.add_argument('--switch-delay', type=int, default=0, metavar='D',
-                     help='control intervals between the lock and the planner\'s switch')
+                     help="control intervals between the lock and the planner's switch")
     sim.add_argument('--csv', required=True, help='CSV file to write')
     sim.set_defaults(run=run_simulate)
     demo = sub.add_parser('demo', help='closed-loop run of the ROS nodes with a lock, '

@@ -6,14 +6,14 @@ in its own process group), waits until they see each other, publishes the lock o
 node with SIGINT, and summarises the recording.
 """
 
+from dataclasses import dataclass
 import json
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
 import time
-from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 

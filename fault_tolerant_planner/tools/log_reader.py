@@ -250,6 +250,7 @@ class JointSeries:
 
 
 def stamp_ns(msg: object) -> int:
+    """Header stamp of a message as int ns."""
     return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
 
 

@@ -8,11 +8,10 @@ import numpy as np
 from fault_tolerant_planner.core.direct_fit import DirectFit, fit_direct
 from fault_tolerant_planner.core.fitting import Fit, fit_coefficient_function
 from fault_tolerant_planner.core.optimizer import ConstantCResult, optimize_constant_c
-from fault_tolerant_planner.core.sampling import (
-    SampleSet, sample_lock_steps, sample_optimal_c)
+from fault_tolerant_planner.core.sampling import sample_lock_steps, sample_optimal_c, SampleSet
 from fault_tolerant_planner.core.scenario import Scenario
-from fault_tolerant_planner.core.sweep import SweepResult, lock_sweep
-from fault_tolerant_planner.core.trajectory import Trajectory, simulate
+from fault_tolerant_planner.core.sweep import lock_sweep, SweepResult
+from fault_tolerant_planner.core.trajectory import simulate, Trajectory
 
 Progress = Callable[[str, float], None]
 

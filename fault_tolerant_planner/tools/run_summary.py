@@ -70,7 +70,7 @@ def summarize(messages: list[LoggedMessage], joint_names: tuple[str, ...],
 
 
 def position_deviation(desired: list, actual: list) -> np.ndarray:
-    """actual - desired end-effector position at the actual points' stamps, shape (K, 3), m.
+    """Actual - desired end-effector position at the actual points' stamps, (K, 3), m.
 
     The planner stamps the desired point with its tick time and the actual point with the time
     of the joint state it measured, so the desired path is interpolated at the actual stamps;
