@@ -51,18 +51,18 @@ def unique_domain_id() -> int:
 
 
 def ros_child_env(domain_id: int) -> dict:
-    """Environment of a child Python process on its own ROS domain."""
-    import os
-    import sys
-    env = dict(os.environ)
-    env.pop('_ROS_WHEELS_BOOTSTRAP_COMPLETE', None)
-    env['PYTHONPATH'] = os.pathsep.join([str(CONFIG.parent)] + [
-        p for p in env.get('PYTHONPATH', '').split(os.pathsep) if p])
-    env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env['ROS_DOMAIN_ID'] = str(domain_id)
-    env['PYTHONUNBUFFERED'] = '1'
-    return env
+    """Environment of a child Python process on its own ROS domain, this machine only."""
+    from ros_fixtures import child_env
+    return child_env(ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', ROS_DOMAIN_ID=str(domain_id))
+
+
+@pytest.fixture
+def graph():
+    """A fresh private ROS graph (its own rclpy Context) per test."""
+    from graph_support import Graph
+    g = Graph()
+    yield g
+    g.close()
 
 
 def _run_demo(out, *extra):

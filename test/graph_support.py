@@ -2,7 +2,6 @@
 
 import time
 
-import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
@@ -63,11 +62,3 @@ def joint_state_msg(names, position, velocity=None):
 
 def overrides(**values):
     return [Parameter(k, value=v) for k, v in values.items()]
-
-
-@pytest.fixture
-def graph():
-    """A fresh private graph per test."""
-    g = Graph()
-    yield g
-    g.close()

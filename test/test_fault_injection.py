@@ -21,7 +21,7 @@ from fault_tolerant_planner.nodes.qos import STREAM
 from fault_tolerant_planner.nodes.sim_arm_node import SimArmNode
 
 from conftest import CONFIG, ros_child_env, unique_domain_id
-from graph_support import graph, joint_state_msg, NAMES, overrides  # noqa: F401
+from graph_support import joint_state_msg, NAMES, overrides
 
 SCENARIO = str(CONFIG / 'scenario_4_3.yaml')
 

@@ -13,7 +13,7 @@ from fault_tolerant_planner.nodes.qos import EVENT, LATCHED, STREAM
 from fault_tolerant_planner.nodes.sim_arm_node import SimArmNode
 
 from conftest import CONFIG
-from graph_support import graph, joint_state_msg, NAMES, overrides  # noqa: F401
+from graph_support import joint_state_msg, NAMES, overrides
 
 
 def test_detector_needs_consecutive_stuck_samples():

@@ -16,7 +16,7 @@ from fault_tolerant_planner.nodes.qos import EVENT, LATCHED, STREAM
 from fault_tolerant_planner.nodes.sim_arm_node import SimArmNode
 
 from conftest import CONFIG, ros_child_env, unique_domain_id
-from graph_support import graph, joint_state_msg, NAMES, overrides  # noqa: F401
+from graph_support import joint_state_msg, NAMES, overrides
 
 
 def test_sim_arm_integrates_commands_and_freezes_a_locked_joint(graph, scenario_43):

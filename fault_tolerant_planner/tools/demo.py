@@ -18,7 +18,6 @@ import time
 import numpy as np
 
 HARDWARE_FAULT = 'hardware/fault'
-NODES = ('recorder_node', 'planner_node', 'fault_monitor_node', 'sim_arm_node')
 PLANNER_TOPICS = ('joint_commands', 'planner/desired_position', 'planner/actual_position',
                   'planner/coefficient', 'planner/velocity_jump')
 
