@@ -1,10 +1,12 @@
-"""The single-configuration and chunked paths of the rate law agree with the batched one.
+"""The single-configuration (tick) and chunked paths of the rate law.
 
-Both perform the same floating-point operations, so on this platform they agree to the bit;
-the tolerances only leave room for C-library sine and cosine that differ from numpy's.
+The single-configuration path is plain numpy on (n, 3) arrays; it is checked against the
+batched path and against independent computations: numpy's pseudoinverse, central finite
+differences of w and the invariant J (I - J^+ J) = 0. The two paths order their operations
+differently, so they agree to rounding, not to the bit.
 """
 
-import math
+import traceback
 
 import numpy as np
 import pytest
@@ -12,7 +14,11 @@ import pytest
 from fault_tolerant_planner.core import kinematics as kin
 from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.joint_lock import healthy_mask
-from fault_tolerant_planner.core.resolved_rate import rate_terms, rate_terms_batch_last
+from fault_tolerant_planner.core.resolved_rate import (
+    rate_terms, rate_terms_batch_last, rate_terms_single)
+
+STEP = 1e-6
+"""Central-difference step for dw/dq, rad."""
 
 
 def _models(arm):
@@ -71,19 +77,55 @@ def test_frames_match_the_link_transforms(arm, configurations):
     np.testing.assert_allclose(frames.rotation, pose[:, :3, :3], atol=1e-13)
 
 
-def test_single_configuration_is_the_batch_to_the_bit(arm, configurations):
-    # Holds wherever numpy's sine and cosine are the C library's (checked first).
-    angles = (configurations + arm.theta).ravel()
-    if not (np.array_equal(np.cos(angles), [math.cos(v) for v in angles])
-            and np.array_equal(np.sin(angles), [math.sin(v) for v in angles])):
-        pytest.skip('numpy and the C library differ in sine or cosine here')
-    mask = healthy_mask(7, (1,))
-    xd = np.random.default_rng(9).normal(size=(24, 3))
-    batch = rate_terms_batch_last(arm, configurations, xd.T, mask)
-    for k in range(len(configurations)):
-        single = rate_terms(arm, configurations[k], xd[k], mask)
-        for got, want in zip((single.task, single.null, single.w, single.position), batch):
-            np.testing.assert_array_equal(got, want[..., k])
+def _reduced_w(model, q, mask):
+    """sqrt(det(J J^T)) of the reduced position Jacobian from numpy's determinant, m^3."""
+    jac = kin.position_jacobian(model, q)[:, mask]
+    return np.sqrt(np.linalg.det(jac @ jac.T))
+
+
+@pytest.mark.parametrize('locked', [(), (1,), (0, 6)])
+def test_single_configuration_against_independent_computations(arm, configurations, locked):
+    mask = healthy_mask(7, locked)
+    xd = np.random.default_rng(9).normal(size=(24, 3)) * 0.1
+    for model in _models(arm):
+        for k, q in enumerate(configurations):
+            task, null, w, position = rate_terms_single(model, q, xd[k], mask)
+            jac = kin.position_jacobian(model, q)[:, mask]
+            pinv = np.linalg.pinv(jac)
+            # J^+ xd from numpy's SVD-based pseudoinverse.
+            np.testing.assert_allclose(task[mask], pinv @ xd[k], rtol=1e-9,
+                                       atol=1e-12 * np.abs(task).max())
+            # grad w by central differences of w over the healthy joints, projected.
+            numeric = np.array([(_reduced_w(model, q + STEP * e, mask)
+                                 - _reduced_w(model, q - STEP * e, mask)) / (2 * STEP)
+                                for e in np.eye(7)[mask]])
+            scale = np.abs(numeric).max()
+            projected = (np.eye(mask.sum()) - pinv @ jac) @ numeric
+            np.testing.assert_allclose(null[mask], projected, rtol=0, atol=1e-6 * scale)
+            # J (I - J^+ J) grad w = 0: the null term does not move the end effector (to
+            # rounding, which grows with the condition number of J).
+            singular = np.linalg.svd(jac, compute_uv=False)
+            bound = 1e-12 * singular[0] / singular[-1] * np.abs(jac).max() * scale
+            assert np.abs(jac @ null[mask]).max() <= bound
+            np.testing.assert_allclose(w, _reduced_w(model, q, mask), rtol=1e-10)
+            np.testing.assert_allclose(position, kin.forward_kinematics(model, q), rtol=0,
+                                       atol=1e-12)
+            np.testing.assert_array_equal(task[~mask], 0.0)
+            np.testing.assert_array_equal(null[~mask], 0.0)
+
+
+def test_single_configuration_singular_falls_back_to_nan(arm):
+    mask = healthy_mask(7, range(1, 7))
+    assert rate_terms_single(arm, np.zeros(7), np.zeros(3), mask) is None
+    assert np.isnan(rate_terms(arm, np.zeros(7), np.zeros(3), mask).w)
+
+
+def test_errors_in_the_single_path_show_their_source(arm):
+    # A wrong mask shape fails inside the tick's code; the traceback names the line.
+    with pytest.raises(ValueError) as error:
+        rate_terms(arm, np.zeros(7), np.zeros(3), np.ones(6, dtype=bool))
+    frame = traceback.extract_tb(error.value.__traceback__)[-1]
+    assert frame.filename.endswith('resolved_rate.py') and frame.line
 
 
 def test_results_do_not_share_scratch_memory(arm, configurations):

@@ -54,7 +54,8 @@ def test_batched_runs_equal_single_runs(arm, scenario_43):
         np.testing.assert_allclose(cont.lock_command[k], single.qd[steps[k] + 1], atol=1e-14)
         np.testing.assert_allclose(cont.max_deviation[k],
                                    np.abs(single.deviation[steps[k] + 1:]).max(axis=0))
-        np.testing.assert_allclose(cont.qd[k, steps[k] + 1:], single.qd[steps[k] + 1:])
+        np.testing.assert_allclose(cont.qd[k, steps[k] + 1:], single.qd[steps[k] + 1:],
+                                   atol=1e-12)
 
 
 def test_lock_at_the_end_is_the_stop(arm, scenario_43):

@@ -11,21 +11,20 @@ velocity 0. Units: c in rad^2/(m^3 s), so that c grad w (m^3/rad) is in rad/s.
 
 The paper prints eq. (18) with ``^kJ)^+`` and a dropped bracket; it is read as written here.
 
-Batches are evaluated with the batch on the last axis (see :func:`kinematics.frame_chain`). A
-single configuration is evaluated with plain floats by :func:`rate_terms_single`, from code
-unrolled once per model and healthy mask; it performs the same floating-point operations in
-the same order, less terms that are exactly zero, so it gives the same numbers up to the sign
-of zeros (and up to an ulp where numpy's sin and cos differ from the C library's).
+Batches are evaluated with the batch on the last axis (see :func:`kinematics.frame_chain`),
+the form the offline work needs. A single configuration (the planner's tick) is evaluated by
+:func:`rate_terms_single` in plain numpy on (n, 3) arrays, in the textbook form; the two paths
+agree to rounding.
 """
 
 from dataclasses import dataclass
-import math
 
 import numpy as np
 
 from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.kinematics import (
     chain_axes, chain_constants, frame_chain, workspace)
+from fault_tolerant_planner.core.vector3 import cross
 
 # Cofactors c_ab (ab = 00, 01, 02, 11, 12, 22) of the Gram matrix g (row-major 3 x 3) as
 # g[P] g[Q] - g[R] g[S]: the rows of the adjugate are cross products of rows of g.
@@ -147,163 +146,70 @@ def _rate_terms_chunk(model: ArmModel, q: np.ndarray, xd: np.ndarray, healthy: n
     return task, null, w, np.array(end)
 
 
-def _factor(name: str, value: float) -> str:
-    """Source of ``name * value``, written as ``name`` or ``-name`` where that is exact."""
-    return name if value == 1.0 else f'-{name}' if value == -1.0 else f'{name} * {value!r}'
+def _single_frames(model: ArmModel, q: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Joint axes z_i and points o_i (shape (n, 3)) and p_e (shape (3,), m) of one configuration.
 
-
-def _link_source(constants, i: int) -> dict[str, str]:
-    """Source of the entries of link i that are not always zero, keyed by row and column."""
-    k = constants.scalar[i][0]
-    if constants.standard:
-        return {'00': _factor('c', k[0]), '01': _factor('s', k[1]), '02': _factor('s', k[2]),
-                '03': _factor('c', k[3]), '10': _factor('s', k[4]), '11': _factor('c', k[5]),
-                '12': _factor('c', k[6]), '13': _factor('s', k[7]), '21': repr(k[8]),
-                '22': repr(k[9]), '23': repr(k[10])}
-    return {'00': _factor('c', k[0]), '01': _factor('s', k[1]), '03': repr(k[2]),
-            '10': _factor('s', k[3]), '11': _factor('c', k[4]), '12': repr(k[5]),
-            '13': repr(k[6]), '20': _factor('s', k[7]), '21': _factor('c', k[8]),
-            '22': repr(k[9]), '23': repr(k[10])}
-
-
-def _frame_source(constants, n: int) -> list[str]:
-    """Source lines of the frame chain of one configuration (see :func:`frame_chain`).
-
-    Leaves the axes and origins in Z{i}_k, O{i}_k and p_e in o0, o1, o2. Frame 1 is link 1;
-    after it only the terms that are exactly zero for the model are left out, and the others
-    are summed in the order of the chain.
+    The frames of :func:`kinematics.frame_chain` composed as 4 x 4 matrices: a product of
+    small matrices costs less here than the batched chain does for a batch of one.
     """
-    record = [f'Z{i}_0, Z{i}_1, Z{i}_2, O{i}_0, O{i}_1, O{i}_2 = z0, z1, z2, o0, o1, o2'
-              for i in range(n)]
-    lines = []
-    for i, (_, planar, shifted) in enumerate(constants.scalar):
-        theta = float(constants.theta[i])
-        angle = f't[{i}]' if theta == 0.0 else f't[{i}] + {theta!r}'
-        lines.append(f'c, s = cos({angle}), sin({angle})')
-        a = _link_source(constants, i)
-        if i == 0:
-            if constants.standard:
-                lines.append('Z0_0, Z0_1, Z0_2, O0_0, O0_1, O0_2 = 0.0, 0.0, 1.0, 0.0, 0.0, 0.0')
-            entry = {**{f'{r}{col}': '0.0' for r in range(3) for col in range(4)}, **a}
-            lines += [f'x{r}, y{r}, z{r}, o{r} = '
-                      + ', '.join(entry[f'{r}{col}'] for col in range(4)) for r in range(3)]
-            if not constants.standard:
-                lines.append(record[0])
-            continue
-        if constants.standard:
-            lines.append(record[i])
-        used = ['00', '01', '10', '11'] + ([] if planar else ['02', '12', '21', '22']
-                                           if constants.standard else ['20', '21', '12', '22'])
-        used += ['03', '13', '23'] if shifted else ['23']
-        lines.append(', '.join(f'a{e}' for e in used) + ' = ' + ', '.join(a[e] for e in used))
-        for r in range(3):
-            lines.append(f'o{r} += x{r} * a03 + y{r} * a13 + z{r} * a23' if shifted else
-                         f'o{r} += z{r} * a23')
-        if i == constants.stop:
-            break
-        for r in range(3):
-            x, y, z = f'x{r}', f'y{r}', f'z{r}'
-            if planar:
-                lines.append(f'{x}, {y} = {x} * a00 + {y} * a10, {x} * a01 + {y} * a11')
-            elif constants.standard:
-                lines.append(f'{x}, {y}, {z} = {x} * a00 + {y} * a10, '
-                             f'{x} * a01 + {y} * a11 + {z} * a21, '
-                             f'{x} * a02 + {y} * a12 + {z} * a22')
-            else:
-                lines.append(f'{x}, {y}, {z} = {x} * a00 + {y} * a10 + {z} * a20, '
-                             f'{x} * a01 + {y} * a11 + {z} * a21, {y} * a12 + {z} * a22')
-        if not constants.standard:
-            lines.append(record[i])
-    if constants.tool is not None:
-        t0, t1, t2 = (repr(v) for v in constants.tool)
-        lines += [f'o{r} += x{r} * {t0} + y{r} * {t1} + z{r} * {t2}' for r in range(3)]
-    return lines
-
-
-def _kernel_source(constants, mask: list[bool]) -> str:
-    """Source of ``kernel(t, e0, e1, e2)``: the rate terms of one configuration in floats.
-
-    ``t`` holds the joint angles q_i (rad) and e the desired velocity (m/s); the kernel
-    returns the n task terms, the n null terms, w and p_e as one list, or None where
-    det(J J^T) is not positive. The operations and their order are those of
-    :func:`rate_terms_batch_last`, less the terms that are exactly zero (locked joints).
-    """
-    n = len(mask)
-    lines = _frame_source(constants, n) + ['g00 = g01 = g02 = g11 = g12 = g22 = 0.0']
-    for i in (i for i in range(n) if mask[i]):
-        lines += [f'l0, l1, l2 = o0 - O{i}_0, o1 - O{i}_1, o2 - O{i}_2',
-                  f'J{i}_0 = Z{i}_1 * l2 - Z{i}_2 * l1',
-                  f'J{i}_1 = Z{i}_2 * l0 - Z{i}_0 * l2',
-                  f'J{i}_2 = Z{i}_0 * l1 - Z{i}_1 * l0']
-        lines += [f'g{a}{b} += J{i}_{a} * J{i}_{b}' for a, b in
-                  ('00', '01', '02', '11', '12', '22')]
-    lines += ['c00, c01, c02 = g11 * g22 - g12 * g12, g12 * g02 - g01 * g22, '
-              'g01 * g12 - g11 * g02',
-              'det = g00 * c00 + g01 * c01 + g02 * c02',
-              'if not 0.0 < det < inf:', '    return None',
-              'i00, i01, i02 = c00 / det, c01 / det, c02 / det',
-              'i11, i12 = (g22 * g00 - g02 * g02) / det, (g02 * g01 - g12 * g00) / det',
-              'i22 = (g00 * g11 - g01 * g01) / det',
-              'u0 = u1 = u2 = v0 = v1 = v2 = 0.0']
-    for i in (i for i in reversed(range(n)) if mask[i]):
-        j0, j1, j2 = (f'J{i}_{a}' for a in range(3))
-        z0, z1, z2 = (f'Z{i}_{a}' for a in range(3))
-        r0, r1, r2 = (f'R{i}_{a}' for a in range(3))
-        lines += [f'{r0} = {j0} * i00 + {j1} * i01 + {j2} * i02',
-                  f'{r1} = {j0} * i01 + {j1} * i11 + {j2} * i12',
-                  f'{r2} = {j0} * i02 + {j1} * i12 + {j2} * i22',
-                  f'T{i} = {r0} * e0 + {r1} * e1 + {r2} * e2',
-                  f'u0 += {j1} * {r2} - {j2} * {r1}', f'u1 += {j2} * {r0} - {j0} * {r2}',
-                  f'u2 += {j0} * {r1} - {j1} * {r0}',
-                  f'v0 += {z1} * {r2} - {z2} * {r1}', f'v1 += {z2} * {r0} - {z0} * {r2}',
-                  f'v2 += {z0} * {r1} - {z1} * {r0}',
-                  f'U{i} = {z0} * u0 + {z1} * u1 + {z2} * u2',
-                  f'S{i}_0, S{i}_1, S{i}_2 = v0, v1, v2']
-    lines += ['w = sqrt(det)', 'k0 = k1 = k2 = 0.0']
-    for i in (i for i in range(n) if mask[i]):
-        lines.append(f'G{i} = (U{i} - (J{i}_0 * (v0 - S{i}_0) + J{i}_1 * (v1 - S{i}_1) '
-                     f'+ J{i}_2 * (v2 - S{i}_2))) * w')
-        lines += [f'k{a} += J{i}_{a} * G{i}' for a in range(3)]
-    lines += [f'N{i} = G{i} - (R{i}_0 * k0 + R{i}_1 * k1 + R{i}_2 * k2)'
-              for i in range(n) if mask[i]]
-    values = ([f'T{i}' if mask[i] else '0.0' for i in range(n)]
-              + [f'N{i}' if mask[i] else '0.0' for i in range(n)] + ['w', 'o0', 'o1', 'o2'])
-    lines.append('return [' + ', '.join(values) + ']')
-    return 'def kernel(t, e0, e1, e2):\n' + ''.join(f'    {line}\n' for line in lines)
-
-
-def _kernel(model: ArmModel, healthy: np.ndarray):
-    """Return the compiled :func:`_kernel_source` of ``model`` and ``healthy`` (cached)."""
     constants = chain_constants(model)
-    key = healthy.tobytes()
-    kernel = constants.kernels.get(key)
-    if kernel is None:
-        namespace = {'cos': math.cos, 'sin': math.sin, 'sqrt': math.sqrt, 'inf': math.inf}
-        source = _kernel_source(constants, healthy.tolist())
-        exec(compile(source, f'<rate terms of {model.name}>', 'exec'), namespace)
-        kernel = constants.kernels[key] = namespace['kernel']
-    return kernel
+    n = len(q)
+    angles = q + constants.theta
+    trig = np.ones((n, 3, 1))                                  # (cos, sin, 1) of the angles
+    trig[:, 0, 0] = np.cos(angles)
+    trig[:, 1, 0] = np.sin(angles)
+    links = np.matmul(constants.basis, trig).reshape(n, 4, 4)  # A_i(q_i)
+    poses = np.empty((n + 1, 4, 4))                            # T_0..T_n
+    poses[0] = np.eye(4)
+    for i in range(n):
+        np.dot(poses[i], links[i], out=poses[i + 1])
+    joints = poses[:-1] if constants.standard else poses[1:]
+    end = poses[-1, :3, 3] + poses[-1, :3, :3] @ model.tool
+    return joints[:, :3, 2], joints[:, :3, 3], end
+
+
+def _later(n: int) -> np.ndarray:
+    """Mask of the pairs (l, i) with i > l, shape (n, n, 1) (cached per n)."""
+    if n not in _LATER:
+        _LATER[n] = (np.arange(n)[:, None] < np.arange(n)[None, :])[:, :, None]
+    return _LATER[n]
+
+
+_LATER: dict = {}
+_NEXT, _PREV = np.array([1, 2, 0]), np.array([2, 0, 1])
 
 
 def rate_terms_single(model: ArmModel, q: np.ndarray, xd: np.ndarray, healthy: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray, np.float64, np.ndarray] | None:
-    """Evaluate the rate terms of one configuration in floats, as the batched path does.
+    """Evaluate the rate terms of one configuration with plain (n, 3) arrays.
 
-    The model's chain is unrolled into straight-line code once per model and healthy mask
-    (:func:`_kernel_source`). The cosines and sines come from :mod:`math`; where they differ
-    from numpy's by an ulp, the two paths agree to that order.
+    The textbook form, for the planner's tick: J^+ = J^T (J J^T)^-1 from the adjugate,
+    dw/dq_i = w tr(J^+ dJ/dq_i) from the closed-form Jacobian derivative of :mod:`kinematics`.
+    Locked joints enter as zero Jacobian columns, which leaves J J^T and J^+ those of the
+    reduced Jacobian; their own entries are set to zero. The numbers agree with
+    :func:`rate_terms_batch_last` to rounding (the operations differ in order).
 
     :param q: joint angles, shape (n,), rad.  :param xd: desired velocity, shape (3,), m/s.
     :param healthy: healthy-joint mask, shape (n,).
     :return: task (n,) rad/s, null (n,) m^3/rad, w m^3 and p_e (3,) m; None where det(J J^T)
         is not positive (the batched path then gives the nan results).
     """
-    values = _kernel(model, healthy)(q.tolist(), *xd.tolist())
-    if values is None:
+    axes, origins, end = _single_frames(model, q)
+    columns = cross(axes, end - origins) * healthy[:, None]       # j_l as rows, m/rad
+    gram = columns.T @ columns                                     # J J^T, m^2/rad^2
+    cofactors = cross(gram[_NEXT], gram[_PREV])                    # adj(J J^T), symmetric
+    det = gram[0] @ cofactors[0]
+    if not 0.0 < det < np.inf:
         return None
-    values = np.array(values)
-    n = len(q)
-    return values[:n], values[n:2 * n], values[2 * n], values[2 * n + 1:]
+    rows = columns @ (cofactors / det)                             # rows of J^+, rad/m
+    w = np.sqrt(det)
+    # d j_l / d q_i at [l, i]: z_i x j_l for i <= l, z_l x j_i for i > l.
+    products = cross(axes[None, :, :], columns[:, None, :])        # [l, i] = z_i x j_l
+    derivative = np.where(_later(len(q)), products.transpose(1, 0, 2), products)
+    gradient = w * np.einsum('la,lia->i', rows, derivative) * healthy
+    null = gradient - rows @ (columns.T @ gradient)
+    return rows @ xd, null, w, end
 
 
 def rate_terms(model: ArmModel, q: np.ndarray, xd: np.ndarray, healthy: np.ndarray
