@@ -18,7 +18,7 @@ The frames are composed by :func:`frame_chain` with the batch on the last axis, 
 operation works on contiguous runs of the batch; :func:`joint_frames` returns them batch-first.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 import math
 import threading
 import weakref
@@ -56,26 +56,14 @@ class ChainConstants:
     :ivar theta: joint angle offsets, shape (n,), rad.
     :ivar basis: coefficients (k_c, k_s, k_1) of A_i[r, col] at [i, 4 r + col], shape
         (n, 16, 3) (m for the translation column).
-    :ivar scalar: per joint, for single configurations: the coefficients of the entries that
-        are not always zero as Python floats (see :func:`_scalar_links`), whether the link
-        rotation is about z only (alpha = 0), and whether the link translation depends on its
-        x and y columns.
-    :ivar index: joint indices 0..n-1.
-    :ivar stop: index of the last joint if only its origin is needed (no tool offset), else -1.
     :ivar standard: standard (True) or modified (False) DH.
     :ivar tool: end-effector point in the last frame (m), or None when it is the origin.
-    :ivar kernels: compiled single-configuration code per healthy mask, filled by
-        :mod:`resolved_rate`.
     """
 
     theta: np.ndarray
     basis: np.ndarray
-    scalar: tuple
-    index: tuple
-    stop: int
     standard: bool
     tool: tuple | None
-    kernels: dict = field(default_factory=dict)
 
 
 _CONSTANTS: dict = {}
@@ -132,15 +120,9 @@ def chain_constants(model: ArmModel) -> ChainConstants:
     constant = at[0]
     basis = np.stack([at[1] - constant, at[2] - constant, constant], axis=-1)  # (4, 4, n, 3)
     basis = np.ascontiguousarray(np.moveaxis(basis, 2, 0).reshape(n, 16, 3))
-    standard = model.convention == 'standard'
-    planar = tuple(bool(v == 0.0) for v in model.alpha)
-    shifted = tuple(bool(np.any(basis[i, [3, 7]] != 0.0)) for i in range(n))
     tool = tuple(model.tool.tolist()) if np.any(model.tool != 0.0) else None
     constants = ChainConstants(theta=model.theta.copy(), basis=basis,
-                               scalar=tuple(zip(_scalar_links(basis, standard), planar,
-                                                shifted)),
-                               index=tuple(range(n)), stop=-1 if tool else n - 1,
-                               standard=standard, tool=tool)
+                               standard=model.convention == 'standard', tool=tool)
 
     def forget(ref, key=key):
         if _CONSTANTS.get(key, (None,))[0] is ref:
@@ -148,20 +130,6 @@ def chain_constants(model: ArmModel) -> ChainConstants:
 
     _CONSTANTS[key] = (weakref.ref(model, forget), constants)
     return constants
-
-
-def _scalar_links(basis: np.ndarray, standard: bool) -> tuple:
-    """Per joint, the coefficients of the entries A[r, col] that are not always zero.
-
-    Standard: c A00, s A01, s A02, c A03, s A10, c A11, c A12, s A13, A21, A22, A23 (A20 = 0).
-    Modified: c A00, s A01, A03, s A10, c A11, A12, A13, s A20, c A21, A22, A23 (A02 = 0).
-    The letter says whether the entry is that coefficient times c_i, s_i or 1.
-    """
-    kind = {'c': 0, 's': 1, '1': 2}
-    layout = ('c00 s01 s02 c03 s10 c11 c12 s13 121 122 123' if standard else
-              'c00 s01 103 s10 c11 112 113 s20 c21 122 123').split()
-    return tuple(tuple(float(basis[i, 4 * int(e[1]) + int(e[2]), kind[e[0]]]) for e in layout)
-                 for i in range(basis.shape[0]))
 
 
 def link_transforms(model: ArmModel, q: np.ndarray) -> np.ndarray:
