@@ -26,10 +26,10 @@ setup(
     entry_points={
         'console_scripts': [
             'ftplanner = fault_tolerant_planner.tools.cli:main',
-            'planner_node = fault_tolerant_planner.nodes.planner_node:main',
-            'fault_monitor_node = fault_tolerant_planner.nodes.fault_monitor_node:main',
-            'sim_arm_node = fault_tolerant_planner.nodes.sim_arm_node:main',
-            'recorder_node = fault_tolerant_planner.nodes.recorder_node:main',
+            'planner_node = fault_tolerant_planner.nodes.executables:planner_node',
+            'fault_monitor_node = fault_tolerant_planner.nodes.executables:fault_monitor_node',
+            'sim_arm_node = fault_tolerant_planner.nodes.executables:sim_arm_node',
+            'recorder_node = fault_tolerant_planner.nodes.executables:recorder_node',
         ],
     },
 )

@@ -1,22 +1,30 @@
 # Parameters of the four nodes (ros2 launch fault_tolerant_planner bringup.launch.py).
+# The keys match under any namespace (/**/planner matches /planner and /arm1/planner).
 # File names without a folder are looked up in this package's config/ folder.
-planner:
+# Timeouts: Fast DDS pauses delivery for up to a few hundred ms when a process joins the graph
+# (0.34 s measured here); 0.5 s rides that out, and the fault monitor ignores the samples of
+# any gap in the commands longer than command_fresh_s, so a stall never declares a lock.
+/**/planner:
   ros__parameters:
     scenario: scenario_4_3.yaml
     coefficient_file: ck_scenario_4_3_joint_2.yaml   # written by `ftplanner precompute`
     rate_hz: 20.0                                    # Hz; the scenario's 1 / control_interval
     feedback_gain: 5.0                               # 1/s; 0 = open loop as in the paper
+    state_timeout_s: 0.5                             # s; hold zero without joint states
+    autostart: false                                 # true: no call of planner/start needed
     frame_id: base
-sim_arm:
+/**/sim_arm:
   ros__parameters:
     scenario: scenario_4_3.yaml
     rate_hz: 100.0                                   # Hz
-    command_timeout_s: 0.2                           # s
-fault_monitor:
+    command_timeout_s: 0.5                           # s; hold still without commands
+/**/fault_monitor:
   ros__parameters:
     arm: ssrms_arm.yaml
-recorder:
+    command_fresh_s: 0.15                            # s; 3 command periods
+    settle_s: 0.1                                    # s; after a gap in the commands
+/**/recorder:
   ros__parameters:
-    output: ''                                       # '' = runs/bag_<UTC time>
+    output: ''                     # '' = rosbag2_YYYY_MM_DD-HH_MM_SS in the working directory
     discovery_period_s: 0.2                          # s
     chunk_flush_period_s: 0.5                        # s

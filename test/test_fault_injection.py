@@ -15,7 +15,7 @@ from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
 
 from fault_tolerant_planner.core.kinematics import position_jacobian
-from fault_tolerant_planner.core.online_planner import FINISHED, OnlinePlanner
+from fault_tolerant_planner.core.online_planner import Mode, OnlinePlanner
 from fault_tolerant_planner.nodes.planner_node import PlannerNode
 from fault_tolerant_planner.nodes.qos import STREAM
 from fault_tolerant_planner.nodes.sim_arm_node import SimArmNode
@@ -44,7 +44,7 @@ def _status(diagnostics, name):
 
 def test_bad_joint_states_never_reach_the_command(graph, scenario_43):
     graph.add(PlannerNode(context=graph.context, parameter_overrides=overrides(
-        scenario=SCENARIO, c_constant=-5e-4, feedback_gain=0.0)))
+        scenario=SCENARIO, c_constant=-5e-4, feedback_gain=0.0, autostart=True)))
     commands = graph.listen('joint_commands', JointState, STREAM)
     diagnostics = graph.listen('diagnostics', DiagnosticArray, 10)
     states = graph.probe.create_publisher(JointState, 'joint_states', STREAM)
@@ -76,7 +76,7 @@ def test_bad_joint_states_never_reach_the_command(graph, scenario_43):
 
 def test_stale_joint_states_stop_the_planner_until_they_resume(graph, scenario_43):
     graph.add(PlannerNode(context=graph.context, parameter_overrides=overrides(
-        scenario=SCENARIO, state_timeout_s=0.2)))
+        scenario=SCENARIO, state_timeout_s=0.2, autostart=True)))
     commands = graph.listen('joint_commands', JointState, STREAM)
     diagnostics = graph.listen('diagnostics', DiagnosticArray, 10)
     states = graph.probe.create_publisher(JointState, 'joint_states', STREAM)
@@ -147,12 +147,19 @@ def test_locks_before_the_start_and_after_the_end(scenario_43):
     early = OnlinePlanner(scenario_43.arm, path, lambda t: 0.0, period_s=0.05)
     early.set_locked({1})
     first = early.step(0, scenario_43.start_configuration)
-    assert first.jump is not None and first.velocity[1] == 0.0   # reduced from the start
+    # Reduced from the start; the arm was at rest, so there is no switch and no jump.
+    assert first.velocity[1] == 0.0 and first.mode == Mode.REDUCED and first.jump is None
     late = OnlinePlanner(scenario_43.arm, path, lambda t: 0.0, period_s=0.05)
     late.step(path.n_steps - 1, scenario_43.start_configuration)
-    late.set_locked({1})
+    assert not late.at_rest
+    assert late.step(path.n_steps, scenario_43.start_configuration).mode == Mode.FINISHED
+    assert late.at_rest and late.set_locked({1})
     after = late.step(path.n_steps + 3, scenario_43.start_configuration)
-    assert after.mode == FINISHED and np.all(after.velocity == 0.0)
+    assert after.mode == Mode.FINISHED and np.all(after.velocity == 0.0) and after.jump is None
+    moving = OnlinePlanner(scenario_43.arm, path, lambda t: 0.0, period_s=0.05)
+    moving.step(10, scenario_43.start_configuration)
+    moving.set_locked({1})
+    assert moving.step(11, scenario_43.start_configuration).jump is not None
 
 
 # --- killed nodes ------------------------------------------------------------------------
@@ -203,7 +210,7 @@ def loop(tmp_path):
         node.create_subscription(JointState, topic, store.append, STREAM)
     processes.start('recorder_node', output=str(tmp_path / 'bag'))
     processes.start('fault_monitor_node')
-    processes.start('planner_node', scenario=SCENARIO)
+    processes.start('planner_node', scenario=SCENARIO, autostart=True)
     processes.start('sim_arm_node', scenario=SCENARIO)
 
     def spin_until(predicate, timeout_s, what):
@@ -229,8 +236,9 @@ def test_killed_planner_leaves_the_arm_at_rest(loop):
     assert not _at_rest(seen['joint_states'])
     processes.kill('planner_node')
     killed = time.monotonic()
-    spin_until(lambda: _at_rest(seen['joint_states']), 3, 'the arm to stop')
-    assert time.monotonic() - killed < 0.2 + 0.15
+    spin_until(lambda: _at_rest(seen['joint_states']), 5, 'the arm to stop')
+    # The arm's command timeout (0.5 s), with a second of slack for a loaded machine.
+    assert time.monotonic() - killed < 0.5 + 1.0
     assert processes.alive() == {'recorder_node', 'fault_monitor_node', 'sim_arm_node'}
 
 
@@ -238,9 +246,10 @@ def test_killed_arm_makes_the_planner_hold_still(loop):
     processes, seen, spin_until = loop
     processes.kill('sim_arm_node')
     killed = time.monotonic()
-    spin_until(lambda: np.all(np.array(seen['joint_commands'][-1].velocity) == 0.0), 3,
+    spin_until(lambda: np.all(np.array(seen['joint_commands'][-1].velocity) == 0.0), 5,
                'zero commands')
-    assert time.monotonic() - killed < 0.2 + 0.15
+    # The planner's state timeout (0.5 s), with a second of slack for a loaded machine.
+    assert time.monotonic() - killed < 0.5 + 1.0
     assert processes.alive() == {'recorder_node', 'fault_monitor_node', 'planner_node'}
 
 

@@ -83,7 +83,8 @@ def test_fault_monitor_validates_and_latches_the_locked_set(graph):
 
 def test_planner_tracks_and_switches_to_the_reduced_jacobian(graph, scenario_43):
     graph.add(PlannerNode(context=graph.context, parameter_overrides=overrides(
-        scenario=str(CONFIG / 'scenario_4_3.yaml'), c_constant=-5e-4, feedback_gain=0.0)))
+        scenario=str(CONFIG / 'scenario_4_3.yaml'), c_constant=-5e-4, feedback_gain=0.0,
+        autostart=True)))
     commands = graph.listen('joint_commands', JointState, STREAM)
     states = graph.probe.create_publisher(JointState, 'joint_states', STREAM)
     locked = graph.probe.create_publisher(JointState, 'planner/locked_joints', LATCHED)

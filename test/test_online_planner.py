@@ -6,8 +6,7 @@ import pytest
 from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.coefficient_file import load_coefficient_file
 from fault_tolerant_planner.core.kinematics import position_jacobian
-from fault_tolerant_planner.core.online_planner import (
-    DAMPED, FINISHED, INFEASIBLE, REDUCED, STALE, TRACKING, OnlinePlanner)
+from fault_tolerant_planner.core.online_planner import Mode, OnlinePlanner
 from fault_tolerant_planner.core.safe_command import (
     SafetySettings, damped_task_velocity, limit_scale)
 from fault_tolerant_planner.core.trajectory import simulate
@@ -33,15 +32,15 @@ def test_fed_the_model_configurations_it_reproduces_simulate(scenario_43):
             np.testing.assert_allclose(command.jump, run.jump, atol=1e-15)
         else:
             assert command.jump is None
-        assert command.mode == (FINISHED if s == path.n_steps else
-                                REDUCED if s >= 120 else TRACKING)
+        assert command.mode == (Mode.FINISHED if s == path.n_steps else
+                                Mode.REDUCED if s >= 120 else Mode.TRACKING)
 
 
 def test_too_few_healthy_joints_hold_still(scenario_43):
     planner = OnlinePlanner(scenario_43.arm, scenario_43.path(), lambda t: 0.0, period_s=0.05)
     planner.set_locked({0, 1, 2, 3, 4})
     command = planner.step(40, scenario_43.start_configuration)
-    assert command.mode == INFEASIBLE and np.all(command.velocity == 0.0)
+    assert command.mode == Mode.INFEASIBLE and np.all(command.velocity == 0.0)
     assert '2 healthy joints' in command.reason
     with pytest.raises(ValueError):
         planner.set_locked({9})
@@ -53,7 +52,7 @@ def test_near_singular_jacobian_uses_damped_least_squares(scenario_43):
                             safety=SafetySettings(singular_value_threshold=5.0,
                                                   max_damping=0.5))
     command = planner.step(80, sc.start_configuration)
-    assert command.mode == DAMPED and 'damped least squares' in command.reason
+    assert command.mode == Mode.DAMPED and 'damped least squares' in command.reason
     assert np.all(np.isfinite(command.velocity)) and command.c == 0.0
     _, xd = sc.path().at(80 * 0.05)
     jacobian = position_jacobian(sc.arm, sc.start_configuration)
@@ -124,7 +123,7 @@ def test_stale_hold_and_resume_within_the_step_limit(scenario_43):
         moving = planner.step(tick, q)
         q = q + moving.velocity * 0.05
     held = planner.hold(60, q, 'no joint state')
-    assert held.mode == STALE and np.all(held.velocity == 0.0)
+    assert held.mode == Mode.STALE and np.all(held.velocity == 0.0)
     resumed = planner.step(60, q)
     step_limit = sc.arm.acceleration_limit * 0.05
     assert np.all(np.abs(resumed.velocity) <= step_limit + 1e-12)

@@ -190,7 +190,7 @@ def test_recorder_process_finishes_the_bag_on_signal(tmp_path, signum):
             process.kill()
             process.communicate()
     assert process.returncode == 0, stderr
-    assert f'bag folder {bag}' in stdout and 'Traceback' not in stderr
+    assert f'recording to bag folder {bag}' in stderr and 'Traceback' not in stderr
     by_topic, channels, summary = _bag_messages(str(bag / 'run_0.mcap'))
     assert [deserialize_message(d, String).data for d in by_topic[topic]] == [
         f'message {i}' for i in range(N)]
@@ -215,8 +215,8 @@ def test_recorder_process_rejects_bad_parameter_with_exit_code_2(tmp_path, param
     result = subprocess.run(command, env=child_env(), cwd=tmp_path, capture_output=True,
                             text=True, timeout=60)
     assert result.returncode == 2, result.stderr
-    lines = [line for line in result.stderr.splitlines() if 'invalid parameter' in line]
-    assert len(lines) == 1 and lines[0].startswith(f"recorder: invalid parameter '{name}': ")
+    lines = [line for line in result.stderr.splitlines() if 'cannot start' in line]
+    assert len(lines) == 1 and lines[0].startswith(f'[recorder] cannot start: parameter {name}: ')
     assert 'Traceback' not in result.stderr
 
 
@@ -235,4 +235,4 @@ def test_qos_adaptation_and_topic_rules():
         'keep_last', 1, 'transient_local')
     assert is_hidden_topic('/a/_action/status') and not is_hidden_topic('/a/b_c')
     stamp = datetime.datetime(2025, 1, 2, 3, 4, 5, tzinfo=datetime.timezone.utc)
-    assert default_output_path(stamp) == os.path.join('runs', 'bag_20250102T030405Z')
+    assert default_output_path(stamp) == 'rosbag2_2025_01_02-03_04_05'

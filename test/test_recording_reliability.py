@@ -26,8 +26,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 import yaml
 
-from fault_tolerant_planner.nodes.recorder_node import (
-    EXIT_BAD_PARAMETER, EXIT_RECORDING_FAILED, RecorderNode, SUBSCRIPTION_DEPTH)
+from fault_tolerant_planner.exit_codes import EXIT_CONFIG, EXIT_RECORDING_FAILED
+from fault_tolerant_planner.nodes.recorder_node import RecorderNode, SUBSCRIPTION_DEPTH
 from fault_tolerant_planner.recording import bag_writer, BagWriter, RecordingError
 from ros_fixtures import (
     cdr_string, child_env, FullDisk, load_sequence, mounted_tmpfs, private_context,
@@ -138,7 +138,7 @@ def test_unusable_output_stops_the_recorder_at_start(tmp_path, where):
                                 env=child_env(), cwd=tmp_path, capture_output=True, text=True,
                                 timeout=60)
         left = output.exists()
-    assert result.returncode == EXIT_BAD_PARAMETER, result.stderr
+    assert result.returncode == EXIT_CONFIG, result.stderr
     lines = [line for line in result.stderr.splitlines() if 'invalid parameter' in line]
     assert len(lines) == 1, result.stderr
     assert lines[0].startswith("recorder: invalid parameter 'output': ")

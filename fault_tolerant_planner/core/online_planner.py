@@ -4,13 +4,16 @@ Task time advances by one period per tick (t_k = k * period, k = 0, 1, ...), so 
 sequence is that of eq. (18)/(29) evaluated at the *measured* q. A change of the locked set is
 applied from the next tick on (reduced Jacobian, locked joints commanded 0); the step of the
 command at that tick is the velocity jump of eq. (14) as the planner sees it. After the task
-time T the planner holds zero velocity. Every command passes the safety layer of
+time T the planner holds zero velocity. Before the task starts it holds zero too (:meth:`OnlinePlanner.idle`);
+a lock reported while the arm is at rest (idle, or after T) changes the locked set but makes no switch
+and no jump: there is no motion to compensate. Every command passes the safety layer of
 :mod:`safe_command`: damped least squares near a singular (reduced) Jacobian, zero when fewer
 than three joints are healthy, and scaling to the joint limits of eq. (12).
 """
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 
@@ -22,8 +25,29 @@ from fault_tolerant_planner.core.resolved_rate import rate_terms
 from fault_tolerant_planner.core.safe_command import (
     damped_task_velocity, limit_scale, SafetySettings, TASK_DIMENSION)
 
-TRACKING, REDUCED, FINISHED = 'tracking', 'reduced', 'finished'
-DAMPED, INFEASIBLE, STALE = 'damped', 'infeasible', 'stale'
+
+
+class Mode(StrEnum):
+    """What a command is (its value is the word logged and reported on diagnostics)."""
+
+    IDLE = 'idle'
+    """Before the task starts: zero."""
+    TRACKING = 'tracking'
+    """The compensated law with every joint healthy."""
+    REDUCED = 'reduced'
+    """The compensated law on the reduced Jacobian of the locked set."""
+    DAMPED = 'damped'
+    """Near-singular Jacobian: damped least squares, no null-space term."""
+    INFEASIBLE = 'infeasible'
+    """Too few healthy joints, or a non-finite command: zero."""
+    STALE = 'stale'
+    """No fresh joint state: zero, task time paused."""
+    FINISHED = 'finished'
+    """After the task time T: zero."""
+
+
+AT_REST = frozenset({Mode.IDLE, Mode.FINISHED})
+"""Modes in which the arm is commanded to rest because there is no task to follow."""
 
 
 @dataclass(frozen=True)
@@ -36,9 +60,7 @@ class Command:
     :ivar desired_position: x_d(t_k), shape (3,), m.
     :ivar actual_position: p_e(q measured), shape (3,), m.
     :ivar c: coefficient used, rad^2/(m^3 s).
-    :ivar mode: tracking, reduced, damped (near-singular Jacobian, damped least squares),
-        infeasible (too few healthy joints: zero), stale (no fresh joint state: zero) or
-        finished (after T: zero).
+    :ivar mode: see :class:`Mode`.
     :ivar locked: indices of the joints treated as locked.
     :ivar jump: step of the command at a switch of the locked set, shape (n,), rad/s, else None.
     :ivar scale: factor applied to meet the joint limits (1: none).
@@ -53,7 +75,7 @@ class Command:
     desired_position: np.ndarray
     actual_position: np.ndarray
     c: float
-    mode: str
+    mode: Mode
     locked: tuple[int, ...]
     jump: np.ndarray | None = None
     scale: float = 1.0
@@ -84,6 +106,12 @@ class OnlinePlanner:
         self._locked: tuple[int, ...] = ()
         self._switch_pending = False
         self._previous = np.zeros(model.n_joints)
+        self._last_mode = Mode.IDLE
+
+    @property
+    def at_rest(self) -> bool:
+        """True before the task's first tick and after its end: a lock then makes no switch."""
+        return self._last_mode in AT_REST
 
     @property
     def locked(self) -> tuple[int, ...]:
@@ -91,18 +119,26 @@ class OnlinePlanner:
         return self._locked
 
     def set_locked(self, locked: set[int] | tuple[int, ...]) -> bool:
-        """Use the reduced Jacobian for ``locked`` from the next tick; True if it changed."""
+        """Use the reduced Jacobian for ``locked`` from the next tick; True if it changed.
+
+        While :attr:`at_rest` the set changes but no switch (and no jump) is reported.
+        """
         new = tuple(sorted(int(k) for k in locked))
         healthy_mask(self.model.n_joints, new)
         if new == self._locked:
             return False
-        self._locked, self._switch_pending = new, True
+        self._locked, self._switch_pending = new, not self.at_rest
         return True
 
     def hold(self, tick: int, q: np.ndarray, reason: str) -> Command:
         """Zero command (e.g. while the joint states are stale); task time does not advance."""
         return self._finish(tick, np.asarray(q, dtype=float), np.zeros(self.model.n_joints),
-                            0.0, STALE, reason=reason)
+                            0.0, Mode.STALE, reason=reason)
+
+    def idle(self, q: np.ndarray, reason: str = 'waiting for the start of the task') -> Command:
+        """Zero command before the task starts (task time 0)."""
+        return self._finish(0, np.asarray(q, dtype=float), np.zeros(self.model.n_joints),
+                            0.0, Mode.IDLE, reason=reason)
 
     def step(self, tick: int, q: np.ndarray, *, measurement_age_s: float = 0.0) -> Command:
         """Compute the command of tick ``tick`` from the measured joint angles ``q`` (rad).
@@ -117,9 +153,9 @@ class OnlinePlanner:
         healthy = healthy_mask(self.model.n_joints, self._locked)
         n = self.model.n_joints
         if t >= self.path.duration:
-            return self._finish(tick, q, np.zeros(n), 0.0, FINISHED, t=t)
+            return self._finish(tick, q, np.zeros(n), 0.0, Mode.FINISHED, t=t)
         if healthy.sum() < TASK_DIMENSION:
-            return self._finish(tick, q, np.zeros(n), 0.0, INFEASIBLE, t=t, reason=(
+            return self._finish(tick, q, np.zeros(n), 0.0, Mode.INFEASIBLE, t=t, reason=(
                 f'{healthy.sum()} healthy joints cannot follow a 3-D position'))
         frames = joint_frames(self.model, q)
         xd = xd + self.feedback_gain * (desired - frames.end_effector)
@@ -127,23 +163,23 @@ class OnlinePlanner:
         sigma_min = float(np.linalg.svd(jacobian, compute_uv=False)[-1])
         if sigma_min < self.safety.singular_value_threshold:
             velocity, sigma_min, damping = damped_task_velocity(jacobian, xd, self.safety)
-            return self._finish(tick, q, pad_locked(velocity, healthy), 0.0, DAMPED, t=t,
+            return self._finish(tick, q, pad_locked(velocity, healthy), 0.0, Mode.DAMPED, t=t,
                                 sigma_min=sigma_min, position=frames.end_effector, reason=(
                                     f'sigma_min {sigma_min:.3g} m/rad below '
                                     f'{self.safety.singular_value_threshold} m/rad: damped '
                                     f'least squares, lambda {damping:.3g} m/rad'))
         c = float(self.coefficient(t))
         velocity = rate_terms(self.model, q, xd, healthy).command(c)
-        return self._finish(tick, q, velocity, c, REDUCED if self._locked else TRACKING, t=t,
+        return self._finish(tick, q, velocity, c, Mode.REDUCED if self._locked else Mode.TRACKING, t=t,
                             sigma_min=sigma_min, position=frames.end_effector)
 
-    def _finish(self, tick: int, q: np.ndarray, velocity: np.ndarray, c: float, mode: str, *,
+    def _finish(self, tick: int, q: np.ndarray, velocity: np.ndarray, c: float, mode: Mode, *,
                 t: float | None = None, sigma_min: float = float('nan'), reason: str = '',
                 position: np.ndarray | None = None) -> Command:
         """Apply the limits, remember the command, report a switch, build the Command."""
         t = tick * self.period_s if t is None else t
         if not np.all(np.isfinite(velocity)):
-            velocity, mode, reason = np.zeros(self.model.n_joints), INFEASIBLE, \
+            velocity, mode, reason = np.zeros(self.model.n_joints), Mode.INFEASIBLE, \
                 'non-finite command'
         velocity = np.where(healthy_mask(self.model.n_joints, self._locked), velocity, 0.0)
         scale = limit_scale(velocity, self._previous, self.model.velocity_limit,
@@ -155,6 +191,7 @@ class OnlinePlanner:
         if self._switch_pending:
             jump, self._switch_pending = velocity - self._previous, False
         self._previous = velocity
+        self._last_mode = mode
         desired, _ = self.path.at(t)
         return Command(tick=tick, time=t, velocity=velocity,
                        position=q + velocity * self.period_s, desired_position=desired,

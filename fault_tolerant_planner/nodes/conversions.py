@@ -6,7 +6,7 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped
 import numpy as np
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, TimeReference
 
 
 class MessageError(ValueError):
@@ -64,15 +64,31 @@ def point_stamped(point: np.ndarray, stamp: Time, frame_id: str) -> PointStamped
     return msg
 
 
+def task_time(stamp: Time, time_s: float, mode: str) -> TimeReference:
+    """The task time of a tick (s from the task's start), stamped like the tick's command."""
+    msg = TimeReference()
+    msg.header.stamp = stamp
+    nanoseconds = round(max(time_s, 0.0) * 1e9)
+    msg.time_ref.sec, msg.time_ref.nanosec = divmod(nanoseconds, 10**9)
+    msg.source = str(mode)
+    return msg
+
+
+def status(name: str, hardware_id: str, level: bytes, message: str,
+           values: dict) -> DiagnosticStatus:
+    """A DiagnosticStatus; values are turned to text (floats exactly, arrays as lists)."""
+    msg = DiagnosticStatus(level=level, name=name, message=message, hardware_id=hardware_id)
+    msg.values = [KeyValue(key=str(k), value=_text(v)) for k, v in values.items()]
+    return msg
+
+
 def diagnostics(stamp: Time, name: str, hardware_id: str, level: bytes, message: str,
                 values: dict) -> DiagnosticArray:
     """A one-status DiagnosticArray; level is DiagnosticStatus.OK/WARN/ERROR/STALE."""
-    status = DiagnosticStatus(level=level, name=name, message=message,
-                              hardware_id=hardware_id)
-    status.values = [KeyValue(key=str(k), value=_text(v)) for k, v in values.items()]
+    status_msg = status(name, hardware_id, level, message, values)
     array = DiagnosticArray()
     array.header.stamp = stamp
-    array.status = [status]
+    array.status = [status_msg]
     return array
 
 

@@ -2,27 +2,33 @@
 
 It also detects a lock with no report: a joint whose measured velocity stays near zero while
 its commanded velocity does not, for ``detection_ticks`` joint states in a row
-(:mod:`fault_tolerant_planner.core.lock_detector`).
+(:mod:`fault_tolerant_planner.core.lock_detector`). A stalled or silent command stream is never
+evidence of a lock: samples taken while commands are stale, just after a gap, or out of step
+with the joint state's stamp are ignored (and counted on ``diagnostics``).
 """
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from fault_tolerant_planner import topics
 from fault_tolerant_planner.core.arm_model import load_arm_model
 from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.lock_detector import LockDetector
 from fault_tolerant_planner.nodes.conversions import (
     diagnostics, joint_positions, joint_state, MessageError)
-from fault_tolerant_planner.nodes.node_support import counting_publisher, declare, run_node
-from fault_tolerant_planner.nodes.qos import (
-    EVENT, LATCHED, STREAM, TOPIC_COMMANDS, TOPIC_DIAGNOSTICS, TOPIC_LOCK, TOPIC_LOCKED,
-    TOPIC_STATES)
+from fault_tolerant_planner.nodes.node_support import PackageNode, run_node
+from fault_tolerant_planner.nodes.qos import PROFILES
 from fault_tolerant_planner.paths import config_file
 
+NODE_NAME = 'fault_monitor'
 
-class FaultMonitorNode(Node):
+
+def _seconds(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+class FaultMonitorNode(PackageNode):
     """Validates lock reports, records lock angles, publishes the locked set (latched)."""
 
     def __init__(self, **node_options) -> None:
@@ -30,39 +36,50 @@ class FaultMonitorNode(Node):
 
         :param node_options: passed to :class:`rclpy.node.Node` (context, overrides, ...).
         """
-        super().__init__('fault_monitor', **node_options)
-        arm_file = declare(self, 'arm', 'ssrms_arm.yaml',
-                           'Arm model YAML (name in config/ or path)')
-        detect = declare(self, 'detect_locks', True,
+        super().__init__(NODE_NAME, **node_options)
+        declare = self.declare_checked
+        arm_file = declare('arm', 'ssrms_arm.yaml', 'Arm model YAML (name in config/ or path)')
+        detect = declare('detect_locks', True,
                          'Also detect locks from joint states and commands alone')
-        ticks = declare(self, 'detection_ticks', 5,
+        ticks = declare('detection_ticks', 5,
                         'Joint states in a row with a stuck joint that make a detection',
                         integer_range=(1, 1000))
-        stuck_speed = declare(self, 'stuck_speed', 1e-3,
+        stuck_speed = declare('stuck_speed', 1e-3,
                               'Measured speed below which a joint is not moving, rad/s',
                               floating_range=(1e-6, 1.0))
-        command_speed = declare(self, 'command_speed', 2e-3,
+        command_speed = declare('command_speed', 2e-3,
                                 'Commanded speed above which it should be moving, rad/s',
                                 floating_range=(2e-6, 2.0))
+        fresh_s = declare('command_fresh_s', 0.15,
+                          'Longest gap between commands that still counts as a live stream, '
+                          's; samples in a longer gap are ignored', floating_range=(0.01, 10.0))
+        settle_s = declare('settle_s', 0.1,
+                           'Samples are ignored for this long after a gap in the commands, s',
+                           floating_range=(0.0, 10.0))
         self.joint_names = load_arm_model(config_file(arm_file)).joint_names
         try:
-            self.detector = LockDetector(len(self.joint_names), ticks=ticks,
-                                         stuck_speed=stuck_speed,
-                                         command_speed=command_speed) if detect else None
+            self.detector = LockDetector(
+                len(self.joint_names), ticks=ticks, stuck_speed=stuck_speed,
+                command_speed=command_speed, command_fresh_s=fresh_s,
+                settle_s=settle_s) if detect else None
         except ValueError as exc:
             raise ConfigError('parameter command_speed', str(exc)) from None
-        self.commanded = None
         self.latest_q = None
         self.locked: dict[str, float] = {}
         self.rejected = 0
         self.rejected_states = 0
         self.last_event = 'no lock reported'
-        self.locked_pub = counting_publisher(self, JointState, TOPIC_LOCKED, LATCHED)
-        self.diag_pub = counting_publisher(self, DiagnosticArray, TOPIC_DIAGNOSTICS, 10,
-                                           when_subscribed=True)
-        self.create_subscription(String, TOPIC_LOCK, self.on_lock, EVENT)
-        self.create_subscription(JointState, TOPIC_STATES, self.on_state, STREAM)
-        self.create_subscription(JointState, TOPIC_COMMANDS, self.on_command, STREAM)
+        self.locked_pub = self.counting_publisher(JointState, topics.LOCKED_JOINTS.name,
+                                                  PROFILES[topics.LOCKED_JOINTS])
+        self.diag_pub = self.counting_publisher(DiagnosticArray, topics.DIAGNOSTICS.name,
+                                                PROFILES[topics.DIAGNOSTICS],
+                                                when_subscribed=True)
+        self.create_subscription(String, topics.JOINT_LOCK.name, self.on_lock,
+                                 PROFILES[topics.JOINT_LOCK])
+        self.create_subscription(JointState, topics.JOINT_STATES.name, self.on_state,
+                                 PROFILES[topics.JOINT_STATES])
+        self.create_subscription(JointState, topics.JOINT_COMMANDS.name, self.on_command,
+                                 PROFILES[topics.JOINT_COMMANDS])
         self.create_timer(1.0, self.on_diagnostics)
         self.publish_locked()
 
@@ -75,19 +92,27 @@ class FaultMonitorNode(Node):
             self.get_logger().warning(f'joint state rejected: {exc}',
                                       throttle_duration_sec=1.0)
             return
-        if self.detector is None or measured is None or self.commanded is None:
+        if self.detector is None or measured is None:
             return
         known = {self.joint_names.index(j) for j in self.locked}
-        for k in self.detector.update(measured, self.commanded, known):
+        found = self.detector.update(measured, received_s=self._now_s(),
+                                     stamp_s=_seconds(msg.header.stamp), ignore=known)
+        for k in found:
             self.lock(self.joint_names[k], f'detected after {self.detector.ticks} joint '
                       'states with no motion')
 
+    def _now_s(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
     def on_command(self, msg: JointState) -> None:
-        """Keep the latest commanded velocities, for the detection."""
+        """Pass the commanded velocities to the detection (a bad command is no evidence)."""
         try:
-            _, self.commanded = joint_positions(msg, self.joint_names, need_velocity=True)
+            _, commanded = joint_positions(msg, self.joint_names, need_velocity=True)
         except MessageError:
-            self.commanded = None
+            return
+        if self.detector is not None:
+            self.detector.command(commanded, received_s=self._now_s(),
+                                  stamp_s=_seconds(msg.header.stamp))
 
     def on_lock(self, msg: String) -> None:
         """Validate a lock report and publish the new locked set."""
@@ -102,7 +127,7 @@ class FaultMonitorNode(Node):
             self.last_event = f'{name} already locked'
             self.get_logger().info(self.last_event)
             return
-        self.lock(name, 'reported on ' + TOPIC_LOCK)
+        self.lock(name, 'reported on ' + topics.JOINT_LOCK.name)
 
     def lock(self, name: str, how: str) -> None:
         """Add ``name`` to the locked set with its latest angle and publish the set."""
@@ -125,16 +150,18 @@ class FaultMonitorNode(Node):
         """Report the locked set and the last event."""
         level = DiagnosticStatus.WARN if self.locked else DiagnosticStatus.OK
         self.diag_pub.publish(diagnostics(
-            self.get_clock().now().to_msg(), 'fault_monitor', 'fault_monitor', level,
+            self.get_clock().now().to_msg(), NODE_NAME, NODE_NAME, level,
             self.last_event, {'locked_joints': list(self.locked),
                               'lock_angles_rad': list(self.locked.values()),
                               'rejected_reports': self.rejected,
-                              'rejected_joint_states': self.rejected_states}))
+                              'rejected_joint_states': self.rejected_states,
+                              'samples_ignored_stale_commands': (
+                                  self.detector.ignored if self.detector else 0)}))
 
 
 def main(args: list[str] | None = None) -> int:
     """Run the fault monitor."""
-    return run_node(FaultMonitorNode, args)
+    return run_node(FaultMonitorNode, NODE_NAME, args)
 
 
 if __name__ == '__main__':

@@ -1,4 +1,14 @@
-"""Parameter declaration and the Jazzy main loop shared by the nodes."""
+"""What every node of the package shares: parameters, counted publishers, the main loop.
+
+The main loop follows the Jazzy idiom (``rclpy.init`` installs rclpy's own SIGINT/SIGTERM
+handling; a signal shuts the context down and the spin returns) with one addition: SIGINT and
+SIGTERM are blocked from the start of the executable (:mod:`fault_tolerant_planner.nodes.
+executables`) until the node and its executor exist, and again while the node is torn down.
+A signal that arrives while Python imports, while rclpy initialises or while the node is
+built then waits and is handled at the first moment the node can spin, so a node stopped at
+any moment exits 0 (nothing is ever shut down from inside a Python signal handler, which can
+run in the middle of any rclpy call).
+"""
 
 from collections import Counter
 from collections.abc import Callable
@@ -8,13 +18,27 @@ import sys
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.exceptions import (
+    InvalidParameterTypeException, InvalidParameterValueException, ParameterException)
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.task import Future
 
 from fault_tolerant_planner.core.errors import ConfigError, PlannerError
+from fault_tolerant_planner.exit_codes import EXIT_CONFIG, EXIT_OK
 
-EXIT_CONFIG = 2
-PUBLISHED_PREFIX = 'published: '
+STOP_SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM})
+"""The signals that stop a node (Ctrl-C, ``ros2 launch`` shutting down, ``kill``)."""
+
+
+def block_stop_signals() -> None:
+    """Hold SIGINT and SIGTERM pending in this thread (and in threads it starts)."""
+    signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+
+
+def unblock_stop_signals() -> None:
+    """Deliver SIGINT and SIGTERM again (a pending one is handled at once)."""
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
 
 
 class CountingPublisher:
@@ -41,68 +65,109 @@ class CountingPublisher:
         return getattr(self._publisher, name)
 
 
-def counting_publisher(node: Node, msg_type, topic: str, qos, *,
-                       when_subscribed: bool = False) -> CountingPublisher:
-    """``node.create_publisher`` whose messages are counted in ``node.publish_counts``."""
-    if not hasattr(node, 'publish_counts'):
-        node.publish_counts = Counter()
-    return CountingPublisher(node.create_publisher(msg_type, topic, qos), node.publish_counts,
-                             when_subscribed=when_subscribed)
+class PackageNode(Node):
+    """A node of this package: declared parameters, counted publishers, a clean exit.
 
-
-def _request_shutdown(signum: int, frame: object) -> None:
-    """Shut rclpy down so that ``spin`` returns between callbacks, never inside one."""
-    rclpy.try_shutdown()
-
-
-def declare(node: Node, name: str, default, description: str, *,
-            floating_range: tuple[float, float] | None = None,
-            integer_range: tuple[int, int] | None = None):
-    """Declare a read-only parameter with a descriptor and return its value.
-
-    :raises ConfigError: the value given at start is outside the range or of another type.
+    Parameter ``counts_file`` (default empty: none): a path where the node writes, when it
+    exits, a JSON object ``{topic: messages published}`` (what a recording must hold).
     """
-    descriptor = ParameterDescriptor(description=description, read_only=True)
-    if floating_range is not None:
-        descriptor.floating_point_range = [FloatingPointRange(
-            from_value=float(floating_range[0]), to_value=float(floating_range[1]))]
-    if integer_range is not None:
-        descriptor.integer_range = [IntegerRange(from_value=integer_range[0],
-                                                 to_value=integer_range[1], step=1)]
-    try:
-        return node.declare_parameter(name, default, descriptor).value
-    except Exception as exc:   # rclpy raises several types for bad overrides
-        raise ConfigError(f'parameter {name}', str(exc).splitlines()[0]) from None
+
+    def __init__(self, node_name: str, **node_options) -> None:
+        """Create the node ``node_name`` and declare ``counts_file``.
+
+        :param node_options: passed to :class:`rclpy.node.Node` (context, overrides, ...).
+        """
+        super().__init__(node_name, **node_options)
+        self.publish_counts: Counter = Counter()
+        self.stop_future = Future()
+        """Done when the node wants its process to end (e.g. the recorder after a failure)."""
+        self.counts_file = self.declare_checked(
+            'counts_file', '', 'Write {topic: messages published} as JSON here at exit')
+
+    def declare_checked(self, name: str, default, description: str, *,
+                        floating_range: tuple[float, float] | None = None,
+                        integer_range: tuple[int, int] | None = None,
+                        read_only: bool = True):
+        """Declare a parameter with a descriptor and return its value.
+
+        :raises ConfigError: the value given at start is outside the range or of another type.
+        """
+        descriptor = ParameterDescriptor(description=description, read_only=read_only)
+        if floating_range is not None:
+            descriptor.floating_point_range = [FloatingPointRange(
+                from_value=float(floating_range[0]), to_value=float(floating_range[1]))]
+        if integer_range is not None:
+            descriptor.integer_range = [IntegerRange(from_value=integer_range[0],
+                                                     to_value=integer_range[1], step=1)]
+        try:
+            return self.declare_parameter(name, default, descriptor).value
+        except InvalidParameterValueException:
+            allowed = floating_range or integer_range
+            raise ConfigError(f'parameter {name}', f'outside the allowed range {list(allowed)}'
+                              if allowed else 'invalid value') from None
+        except (InvalidParameterTypeException, ParameterException) as exc:
+            raise ConfigError(f'parameter {name}', f'expected a value like {default!r} '
+                              f'({type(default).__name__}): ' + _first_line(exc)) from None
+
+    def counting_publisher(self, msg_type, topic: str, qos, *,
+                           when_subscribed: bool = False) -> CountingPublisher:
+        """``create_publisher`` whose messages are counted in :attr:`publish_counts`."""
+        return CountingPublisher(self.create_publisher(msg_type, topic, qos),
+                                 self.publish_counts, when_subscribed=when_subscribed)
+
+    def exit_code(self) -> int:
+        """The process's exit code once the node stops (0 unless a node says otherwise)."""
+        return EXIT_OK
+
+    def finish(self) -> None:
+        """Last work before the node is destroyed: write :attr:`publish_counts` if asked."""
+        if self.counts_file:
+            with open(self.counts_file, 'w', encoding='utf-8') as stream:
+                json.dump(dict(self.publish_counts), stream, sort_keys=True)
+        self.get_logger().debug(f'published: {dict(self.publish_counts)}')
 
 
-def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
-    """Init rclpy, build the node, spin until shutdown; a bad config exits with code 2."""
-    # Installed before rclpy.init, which chains to them: SIGINT/SIGTERM then end the spin at
-    # the executor's next wake-up instead of raising KeyboardInterrupt inside a callback.
-    signal.signal(signal.SIGINT, _request_shutdown)
-    signal.signal(signal.SIGTERM, _request_shutdown)
-    rclpy.init(args=args)
-    node = None
+def _first_line(exc: Exception) -> str:
+    return str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+
+
+def run_node(factory: Callable[[], PackageNode], node_name: str,
+             args: list[str] | None = None) -> int:
+    """Run one node until SIGINT, SIGTERM or its :attr:`~PackageNode.stop_future`.
+
+    :param factory: builds the node (after ``rclpy.init``).
+    :param node_name: the node's name, for the start-up error line.
+    :return: exit code: 0, :data:`EXIT_CONFIG` (2) when the node refuses to start (a bad
+        parameter or file: one line ``[name] cannot start: ...`` on stderr), or the node's own
+        :meth:`~PackageNode.exit_code`.
+    """
+    block_stop_signals()
+    node = executor = None
+    code = EXIT_OK
     try:
+        rclpy.init(args=args)
         node = factory()
-        rclpy.spin(node)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        unblock_stop_signals()   # a signal that came in the meantime is handled now
+        executor.spin_until_future_complete(node.stop_future)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except PlannerError as exc:
-        name = getattr(node, 'get_name', lambda: 'node')()
-        print(f'[{name}] cannot start: {exc}', file=sys.stderr)
-        return EXIT_CONFIG
-    except Exception:
-        # A signal can shut the context down while the executor builds its wait set; rclpy
-        # then raises RCLError instead of ExternalShutdownException. That is a shutdown.
+        print(f'[{node_name}] cannot start: {exc}', file=sys.stderr, flush=True)
+        code = EXIT_CONFIG
+    except Exception as exc:  # noqa: B902 (rclpy raises RCLError when shut down mid-wait)
+        # A signal shut the context down while the executor built its wait set: a shutdown.
         if rclpy.ok():
             raise
+        rclpy.logging.get_logger(node_name).debug(f'shutdown during a wait: {exc}')
     finally:
+        block_stop_signals()
         if node is not None:
-            counts = getattr(node, 'publish_counts', None)
-            if counts is not None:
-                # One line at exit: how many messages this process published, per topic.
-                print(PUBLISHED_PREFIX + json.dumps(dict(counts), sort_keys=True), flush=True)
+            node.finish()
+            code = code or node.exit_code()
             node.destroy_node()
+        if executor is not None:
+            executor.shutdown(timeout_sec=1.0)
         rclpy.try_shutdown()
-    return 0
+    return code

@@ -1,31 +1,44 @@
 """Planner node: compensated joint-velocity commands at a fixed rate.
 
 Commands are computed from the measured configuration; the planner switches to the reduced
-Jacobian when the fault monitor reports a lock.
+Jacobian when the fault monitor reports a lock. The task starts on ``planner/start``
+(``std_srvs/srv/Trigger``) or at once with ``autostart``; until then, and after it, the
+planner commands zero velocity (the arm at rest). Its state is latched on ``planner/status``.
 """
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 import numpy as np
-from rclpy.node import Node
-from sensor_msgs.msg import JointState
+from rcl_interfaces.msg import SetParametersResult
+from sensor_msgs.msg import JointState, TimeReference
 from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
 
+from fault_tolerant_planner import topics
 from fault_tolerant_planner.core.coefficient_file import load_coefficient_file
 from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.feedback import DEFAULT_GAIN
-from fault_tolerant_planner.core.online_planner import DAMPED, INFEASIBLE, OnlinePlanner, STALE
+from fault_tolerant_planner.core.online_planner import Mode, OnlinePlanner
 from fault_tolerant_planner.core.scenario import load_scenario
 from fault_tolerant_planner.nodes.conversions import (
-    diagnostics, joint_positions, joint_state, MessageError, point_stamped)
-from fault_tolerant_planner.nodes.node_support import counting_publisher, declare, run_node
-from fault_tolerant_planner.nodes.qos import (
-    LATCHED, STREAM, TOPIC_ACTUAL, TOPIC_COEFFICIENT, TOPIC_COMMANDS, TOPIC_DESIRED,
-    TOPIC_DIAGNOSTICS, TOPIC_JUMP, TOPIC_LOCKED, TOPIC_STATES)
+    diagnostics, joint_positions, joint_state, MessageError, point_stamped, status, task_time)
+from fault_tolerant_planner.nodes.node_support import PackageNode, run_node
+from fault_tolerant_planner.nodes.qos import PROFILES
 from fault_tolerant_planner.paths import config_file
 
+NODE_NAME = 'planner'
+LEVELS = {Mode.INFEASIBLE: DiagnosticStatus.ERROR, Mode.STALE: DiagnosticStatus.ERROR,
+          Mode.DAMPED: DiagnosticStatus.WARN}
+"""Diagnostic level of a mode (others are OK)."""
 
-class PlannerNode(Node):
+IDLE, MOVING, DONE = 'idle', 'moving', 'done'
+"""States of the task on ``planner/status``."""
+
+RUNTIME_PARAMETERS = ('feedback_gain', 'state_timeout_s')
+"""Parameters that ``ros2 param set`` may change while the node runs (validated)."""
+
+
+class PlannerNode(PackageNode):
     """Thin ROS shell over :class:`~fault_tolerant_planner.core.online_planner.OnlinePlanner`."""
 
     def __init__(self, **node_options) -> None:
@@ -33,29 +46,34 @@ class PlannerNode(Node):
 
         :param node_options: passed to :class:`rclpy.node.Node` (context, overrides, ...).
         """
-        super().__init__('planner', **node_options)
-        scenario_file = declare(self, 'scenario', 'scenario_4_3.yaml',
+        super().__init__(NODE_NAME, **node_options)
+        declare = self.declare_checked
+        scenario_file = declare('scenario', 'scenario_4_3.yaml',
                                 'Scenario YAML (name in config/ or path): arm, start, path')
-        ck_file = declare(self, 'coefficient_file', '',
+        ck_file = declare('coefficient_file', '',
                           'c_k(t) file from `ftplanner precompute`; empty: constant c')
-        c_constant = declare(self, 'c_constant', 0.0,
+        c_constant = declare('c_constant', 0.0,
                              'Constant c used without a c_k(t) file, rad^2/(m^3 s)',
                              floating_range=(-1.0, 1.0))
-        self.rate_hz = declare(self, 'rate_hz', 20.0, 'Command rate, Hz',
+        self.rate_hz = declare('rate_hz', 20.0, 'Command rate, Hz',
                                floating_range=(1.0, 1000.0))
-        self.frame_id = declare(self, 'frame_id', 'base', 'Frame of the end-effector points')
+        self.frame_id = declare('frame_id', 'base', 'Frame of the end-effector points')
         feedback_gain = declare(
-            self, 'feedback_gain', DEFAULT_GAIN,
+            'feedback_gain', DEFAULT_GAIN,
             'K of the task-space feedback xd_d + K (x_d - x), 1/s; 0: open loop as the paper',
-            floating_range=(0.0, 20.0))
+            floating_range=(0.0, 20.0), read_only=False)
         self.state_timeout_s = declare(
-            self, 'state_timeout_s', 0.2,
+            'state_timeout_s', 0.5,
             'Hold zero velocity if no valid joint state arrived for this long, s',
-            floating_range=(0.01, 10.0))
+            floating_range=(0.01, 10.0), read_only=False)
+        self.autostart = declare('autostart', False,
+                                 'Start the task at the first joint state, without '
+                                 f'{topics.START_SERVICE}')
         if not scenario_file:
             raise ConfigError('parameter scenario', 'must name a scenario file')
         scenario = load_scenario(config_file(scenario_file))
         path = scenario.path()
+        self.task_name = scenario.name
         if abs(self.rate_hz * scenario.control_interval - 1.0) > 1e-9:
             self.get_logger().warning(
                 f"rate_hz {self.rate_hz} differs from the scenario's control interval "
@@ -63,9 +81,14 @@ class PlannerNode(Node):
         if ck_file:
             ck = load_coefficient_file(config_file(ck_file), scenario=scenario)
             coefficient, self.c_source = ck.function, f'c_k(t) from {ck_file}'
+            self.compensation_warning = ''
         else:
             coefficient = (lambda t: c_constant)
             self.c_source = f'constant c = {c_constant}'
+            self.compensation_warning = (
+                'no c_k(t) file (parameter coefficient_file): compensation is off'
+                if c_constant == 0.0 else
+                f'no c_k(t) file (parameter coefficient_file): constant c = {c_constant}')
         self.joint_names = scenario.arm.joint_names
         try:
             self.planner = OnlinePlanner(scenario.arm, path, coefficient,
@@ -77,23 +100,77 @@ class PlannerNode(Node):
         self.q_stamp = None
         self.q_received_ns = None
         self.rejected = {'joint_states': 0, 'locked_joints': 0}
+        self.state = IDLE
+        self.state_reason = 'waiting for the first joint state'
+        self.start_requested = self.autostart
         self.tick = 0
         self.last = None
         self.last_mode = None
         self.last_jump = None
-        self.command_pub = counting_publisher(self, JointState, TOPIC_COMMANDS, STREAM)
-        self.desired_pub = counting_publisher(self, PointStamped, TOPIC_DESIRED, 10)
-        self.actual_pub = counting_publisher(self, PointStamped, TOPIC_ACTUAL, 10)
-        self.c_pub = counting_publisher(self, Float64, TOPIC_COEFFICIENT, 10)
-        self.jump_pub = counting_publisher(self, JointState, TOPIC_JUMP, LATCHED)
-        self.diag_pub = counting_publisher(self, DiagnosticArray, TOPIC_DIAGNOSTICS, 10,
-                                           when_subscribed=True)
-        self.create_subscription(JointState, TOPIC_STATES, self.on_state, STREAM)
-        self.create_subscription(JointState, TOPIC_LOCKED, self.on_locked, LATCHED)
+        publisher = self.counting_publisher
+        self.command_pub = publisher(JointState, topics.JOINT_COMMANDS.name,
+                                     PROFILES[topics.JOINT_COMMANDS])
+        self.desired_pub = publisher(PointStamped, topics.DESIRED_POSITION.name,
+                                     PROFILES[topics.DESIRED_POSITION])
+        self.actual_pub = publisher(PointStamped, topics.ACTUAL_POSITION.name,
+                                    PROFILES[topics.ACTUAL_POSITION])
+        self.c_pub = publisher(Float64, topics.COEFFICIENT.name, PROFILES[topics.COEFFICIENT])
+        self.time_pub = publisher(TimeReference, topics.TASK_TIME.name,
+                                  PROFILES[topics.TASK_TIME])
+        self.jump_pub = publisher(JointState, topics.VELOCITY_JUMP.name,
+                                  PROFILES[topics.VELOCITY_JUMP])
+        self.status_pub = publisher(DiagnosticStatus, topics.STATUS.name,
+                                    PROFILES[topics.STATUS])
+        self.diag_pub = publisher(DiagnosticArray, topics.DIAGNOSTICS.name,
+                                  PROFILES[topics.DIAGNOSTICS], when_subscribed=True)
+        self.create_subscription(JointState, topics.JOINT_STATES.name, self.on_state,
+                                 PROFILES[topics.JOINT_STATES])
+        self.create_subscription(JointState, topics.LOCKED_JOINTS.name, self.on_locked,
+                                 PROFILES[topics.LOCKED_JOINTS])
+        self.create_service(Trigger, topics.START_SERVICE, self.on_start)
+        self.add_on_set_parameters_callback(self.on_set_parameters)
         self.create_timer(1.0 / self.rate_hz, self.on_tick)
         self.create_timer(1.0, self.on_diagnostics)
-        self.get_logger().info(f'planning {scenario.name} at {self.rate_hz} Hz with '
-                               f'{self.c_source}; waiting for {TOPIC_STATES}')
+        self.publish_status()
+        self.get_logger().info(
+            f'planning {scenario.name} at {self.rate_hz} Hz with {self.c_source}; '
+            + ('starts at the first joint state' if self.autostart else
+               f'waiting for {topics.JOINT_STATES.name} and a call of {topics.START_SERVICE}'))
+        if self.compensation_warning:
+            self.get_logger().warning(self.compensation_warning)
+
+    def on_set_parameters(self, parameters) -> SetParametersResult:
+        """Accept a run-time change of ``feedback_gain`` or ``state_timeout_s`` if valid."""
+        for parameter in parameters:
+            if parameter.name == 'feedback_gain':
+                limit = 2.0 * self.rate_hz
+                if not 0.0 <= parameter.value < limit:
+                    return SetParametersResult(successful=False, reason=(
+                        f'feedback_gain must be in [0, {limit}) 1/s (stability at '
+                        f'{self.rate_hz} Hz)'))
+        for parameter in parameters:
+            if parameter.name == 'feedback_gain':
+                self.planner.feedback_gain = float(parameter.value)
+            elif parameter.name == 'state_timeout_s':
+                self.state_timeout_s = float(parameter.value)
+            if parameter.name in RUNTIME_PARAMETERS:
+                self.get_logger().info(f'{parameter.name} set to {parameter.value}')
+        return SetParametersResult(successful=True)
+
+    def on_start(self, request: Trigger.Request, response: Trigger.Response
+                 ) -> Trigger.Response:
+        """Start the task (``planner/start``); refused while it runs or after it ended."""
+        if self.state == MOVING or self.start_requested:
+            response.success, response.message = False, 'the task is already running'
+        elif self.state == DONE:
+            response.success, response.message = False, 'the task is done; restart the node'
+        else:
+            self.start_requested = True
+            response.success = True
+            response.message = (f'starting {self.task_name}' if self.q is not None else
+                                f'{self.task_name} starts at the first joint state')
+            self.get_logger().info(response.message)
+        return response
 
     def on_state(self, msg: JointState) -> None:
         """Keep the latest measured configuration."""
@@ -127,9 +204,20 @@ class PlannerNode(Node):
             self.get_logger().error(f'locked set {list(msg.name)} ignored: unknown or '
                                     'duplicate joints', throttle_duration_sec=1.0)
             return
+        at_rest = self.planner.at_rest
         if self.planner.set_locked({self.joint_names.index(n) for n in msg.name}):
-            self.get_logger().warning(f'locked joints {list(msg.name)}: reduced Jacobian '
-                                      f'from tick {self.tick}')
+            if at_rest:
+                self.get_logger().warning(f'locked joints {list(msg.name)} while the arm is '
+                                          f'at rest ({self.state}): no switch')
+            else:
+                self.get_logger().warning(f'locked joints {list(msg.name)}: reduced '
+                                          f'Jacobian from tick {self.tick}')
+
+    def _set_state(self, state: str, reason: str) -> None:
+        if state != self.state:
+            self.state, self.state_reason = state, reason
+            self.get_logger().info(f'task {state}: {reason}')
+            self.publish_status()
 
     def on_tick(self) -> None:
         """Compute and publish one command (nothing until the first joint state)."""
@@ -137,22 +225,32 @@ class PlannerNode(Node):
             return
         now = self.get_clock().now()
         age_s = (now.nanoseconds - self.q_received_ns) * 1e-9
-        if age_s > self.state_timeout_s:
+        if self.state == IDLE and self.start_requested:
+            self._set_state(MOVING, f'{self.task_name} started')
+        if self.state == IDLE:
+            command = self.planner.idle(self.q)
+        elif age_s > self.state_timeout_s:
             # Stale: hold still, task time pauses; it resumes with the next valid state.
             command = self.planner.hold(self.tick, self.q, f'no valid joint state for '
                                         f'{age_s:.2f} s (timeout {self.state_timeout_s} s)')
-            self.get_logger().warning(command.reason, throttle_duration_sec=1.0)
+            if self.state == MOVING:
+                self.get_logger().warning(command.reason, throttle_duration_sec=1.0)
         else:
             command = self.planner.step(self.tick, self.q,
                                         measurement_age_s=self._measurement_age_s(now))
             self.tick += 1
+            if command.mode == Mode.FINISHED:
+                self._set_state(DONE, f'{self.task_name} ended at t = {command.time:.3f} s')
         if command.mode != self.last_mode:
             detail = f': {command.reason}' if command.reason else ''
             self.get_logger().info(f'mode {command.mode}{detail}')
             self.last_mode = command.mode
-        stamp = now.to_msg()
+        self._publish(command, now.to_msg())
+
+    def _publish(self, command, stamp) -> None:
         self.command_pub.publish(joint_state(self.joint_names, command.position,
                                              command.velocity, stamp))
+        self.time_pub.publish(task_time(stamp, command.time, command.mode))
         self.desired_pub.publish(point_stamped(command.desired_position, stamp, self.frame_id))
         # Stamped with the measurement's time: desired(t) vs actual(t) at the same instant.
         self.actual_pub.publish(point_stamped(command.actual_position, self.q_stamp,
@@ -168,35 +266,52 @@ class PlannerNode(Node):
             self.on_diagnostics()
         self.last = command
 
+    def _status_values(self) -> dict:
+        values = {'state': self.state, 'task': self.task_name, 'reason': self.state_reason,
+                  'c_source': self.c_source,
+                  'compensation': self.compensation_warning or 'on'}
+        if self.last is not None:
+            values.update({'mode': self.last.mode, 'task_time_s': self.last.time,
+                           'c': self.last.c,
+                           'locked_joints': [self.joint_names[k] for k in self.last.locked]})
+        return values
+
+    def publish_status(self) -> None:
+        """Publish the task's state on ``planner/status`` (latched)."""
+        level = DiagnosticStatus.WARN if self.compensation_warning else DiagnosticStatus.OK
+        self.status_pub.publish(status(NODE_NAME, self.task_name, level,
+                                       f'{self.state}: {self.state_reason}',
+                                       self._status_values()))
+
     def on_diagnostics(self) -> None:
-        """Report mode, c in use and the jump seen at the last switch."""
-        if self.last is None:
-            values = {'mode': 'waiting for joint_states'}
-            level, message = DiagnosticStatus.WARN, 'waiting for joint_states'
-        else:
-            values = {'mode': self.last.mode, 'task_time_s': self.last.time,
-                      'c': self.last.c, 'c_source': self.c_source,
-                      'locked_joints': [self.joint_names[k] for k in self.last.locked],
-                      'limit_scale': self.last.scale, 'sigma_min_m_per_rad':
-                      self.last.sigma_min, 'reason': self.last.reason,
-                      'rejected_joint_states': self.rejected['joint_states'],
-                      'rejected_locked_sets': self.rejected['locked_joints']}
-            level = {INFEASIBLE: DiagnosticStatus.ERROR, STALE: DiagnosticStatus.ERROR,
-                     DAMPED: DiagnosticStatus.WARN}.get(self.last.mode, DiagnosticStatus.OK)
-            if self.last.scale < 1.0 or any(self.rejected.values()):
-                level = max(level, DiagnosticStatus.WARN)
+        """Report state, mode, c in use and the jump seen at the last switch."""
+        values = self._status_values()
+        level, message = DiagnosticStatus.OK, f'{self.state}: {self.state_reason}'
+        if self.last is not None:
+            values.update({'limit_scale': self.last.scale,
+                           'sigma_min_m_per_rad': self.last.sigma_min,
+                           'mode_reason': self.last.reason})
+            level = LEVELS.get(self.last.mode, DiagnosticStatus.OK)
             message = self.last.mode + (f': {self.last.reason}' if self.last.reason else '')
+            if self.last.scale < 1.0:
+                level = max(level, DiagnosticStatus.WARN)
+        values.update({'rejected_joint_states': self.rejected['joint_states'],
+                       'rejected_locked_sets': self.rejected['locked_joints']})
+        if any(self.rejected.values()) or self.compensation_warning:
+            level = max(level, DiagnosticStatus.WARN)
+        if self.compensation_warning:
+            message += f'; {self.compensation_warning}'
         if self.last_jump is not None:
             values['jump_time_s'] = self.last_jump.time
             values['jump_norm_rad_s'] = float(np.linalg.norm(self.last_jump.jump))
             values['jump_rad_s'] = self.last_jump.jump
-        self.diag_pub.publish(diagnostics(self.get_clock().now().to_msg(), 'planner',
-                                          'planner', level, message, values))
+        self.diag_pub.publish(diagnostics(self.get_clock().now().to_msg(), NODE_NAME,
+                                          NODE_NAME, level, message, values))
 
 
 def main(args: list[str] | None = None) -> int:
     """Run the planner."""
-    return run_node(PlannerNode, args)
+    return run_node(PlannerNode, NODE_NAME, args)
 
 
 if __name__ == '__main__':

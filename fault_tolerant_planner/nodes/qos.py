@@ -1,26 +1,33 @@
-"""QoS profiles of the graph's topics (see README, "The graph")."""
+"""QoS profiles of the graph's topics (names and types: :mod:`fault_tolerant_planner.topics`)."""
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-# joint_commands and joint_states: reliable, volatile, depth 10.
+from fault_tolerant_planner import topics
+
 STREAM = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                     reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.VOLATILE)
-# fault/joint_lock: reliable and volatile, so a plain `ros2 topic pub` matches.
+"""joint_commands and joint_states: reliable, volatile, depth 10."""
+
 EVENT = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                    reliability=ReliabilityPolicy.RELIABLE,
                    durability=DurabilityPolicy.VOLATILE)
-# planner/locked_joints: the latest locked set, kept for late joiners.
+"""fault/joint_lock: reliable and volatile, as ``ros2 topic pub`` offers by default."""
+
 LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""planner/locked_joints, planner/velocity_jump, planner/status: the latest, for late joiners."""
 
-TOPIC_COMMANDS = 'joint_commands'
-TOPIC_STATES = 'joint_states'
-TOPIC_LOCK = 'fault/joint_lock'
-TOPIC_LOCKED = 'planner/locked_joints'
-TOPIC_DIAGNOSTICS = 'diagnostics'
-TOPIC_DESIRED = 'planner/desired_position'
-TOPIC_ACTUAL = 'planner/actual_position'
-TOPIC_COEFFICIENT = 'planner/coefficient'
-TOPIC_JUMP = 'planner/velocity_jump'
+REPORT = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
+                    reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.VOLATILE)
+"""The planner's per-tick reports and diagnostics (rclpy's default profile, depth 10)."""
+
+PROFILES = {
+    topics.JOINT_COMMANDS: STREAM, topics.JOINT_STATES: STREAM, topics.JOINT_LOCK: EVENT,
+    topics.LOCKED_JOINTS: LATCHED, topics.VELOCITY_JUMP: LATCHED, topics.STATUS: LATCHED,
+    topics.DESIRED_POSITION: REPORT, topics.ACTUAL_POSITION: REPORT,
+    topics.COEFFICIENT: REPORT, topics.TASK_TIME: REPORT, topics.DIAGNOSTICS: REPORT,
+}
+"""The profile each package topic is published with (the recorder subscribes with it)."""

@@ -1,7 +1,11 @@
 """Node ``recorder``: record every topic of the ROS graph to a rosbag2 MCAP bag folder.
 
-Topics are discovered every ``discovery_period_s`` and each new one (with at least one
-publisher) gets a raw subscription, so the CDR bytes are stored untouched. As rosbag2 does,
+The package's own topics (:data:`fault_tolerant_planner.topics.PACKAGE_TOPICS`, types and QoS
+known) are subscribed from the start, under the node's namespace, as ``ros2 bag record
+--topics`` does: a message whose publisher lives for one message (``ros2 topic pub --once``)
+or that comes before discovery would see it is recorded too. Other topics are discovered every
+``discovery_period_s`` and each new one (with at least one publisher) gets a raw subscription,
+so the CDR bytes are stored untouched. For discovered topics, as rosbag2 does,
 the subscription QoS is adapted to the publishers' offers (reliable if every publisher is,
 transient_local if every publisher is) and the publishers' profiles are stored as the
 channel's ``offered_qos_profiles``. ``/rosout``, ``/parameter_events`` and hidden topics are
@@ -13,11 +17,12 @@ runs, and a timer takes their queued messages (up to ``SUBSCRIPTION_DEPTH`` each
 4 kHz that is about an eighth of the CPU. The log time is the middleware's reception time.
 The recorder's own publications (its ``diagnostics``) are not recorded.
 
-Run: ``python -m fault_tolerant_planner.nodes.recorder_node --ros-args -p output:=runs/b``.
-SIGINT and SIGTERM finish the bag cleanly: exit code 0. A bad parameter, or an ``output``
-folder that cannot be created or written (under a read-only folder, in ``/proc``, on a full
-disk), stops the node at start with one line ``recorder: invalid parameter 'output': ...``
-and exit code 2.
+Run: ``ros2 run fault_tolerant_planner recorder_node --ros-args -p output:=runs/b``. With
+``output`` empty the bag folder is ``rosbag2_YYYY_MM_DD-HH_MM_SS`` in the working directory, as
+``ros2 bag record`` names it. SIGINT and SIGTERM finish the bag cleanly: exit code 0. A bad
+parameter, or an ``output`` folder that cannot be created or written (under a read-only folder,
+in ``/proc``, on a full disk), stops the node at start with one line
+``[recorder] cannot start: parameter output: ...`` and exit code 2.
 
 A write failure while recording (``ENOSPC`` on a full disk, an I/O error) stops the
 recording, not the node: the bag keeps every message of the chunks already written (see
@@ -31,71 +36,52 @@ subscriptions and sets ``failure``. ``main`` then finishes cleanly with exit cod
 from collections.abc import Sequence
 import datetime
 import functools
-import importlib
 import os
-import signal
 import sys
 import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-import rclpy
 from rclpy.callback_groups import CallbackGroup
 from rclpy.context import Context
 from rclpy.duration import Duration
 from rclpy.exceptions import (
     InvalidHandle, InvalidParameterTypeException, InvalidParameterValueException,
     ParameterException)
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (
     DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy)
 
-from fault_tolerant_planner.nodes.qos import TOPIC_DIAGNOSTICS
+from fault_tolerant_planner import topics
+from fault_tolerant_planner.core.errors import ConfigError
+from fault_tolerant_planner.exit_codes import EXIT_OK, EXIT_RECORDING_FAILED
+from fault_tolerant_planner.nodes.node_support import PackageNode, run_node
+from fault_tolerant_planner.nodes.qos import PROFILES
 from fault_tolerant_planner.recording.bag_writer import BagWriter, RecordingError
 from fault_tolerant_planner.recording.message_definitions import ENCODING_UNKNOWN
+from fault_tolerant_planner.recording.message_types import import_message_type
 from fault_tolerant_planner.recording.rosbag2_yaml import INT64_MAX, OfferedQos
 
 NODE_NAME = 'recorder'
 DEFAULT_SKIPPED_TOPICS = frozenset({'/rosout', '/parameter_events'})
 SUBSCRIPTION_DEPTH = 1000
 POLL_PERIOD_S = 0.01
-EXIT_BAD_PARAMETER = 2
-EXIT_RECORDING_FAILED = os.EX_IOERR  # 74
 
 
-class ParameterError(ValueError):
+class ParameterError(ConfigError):
     """A parameter of the recorder is malformed."""
 
     def __init__(self, name: str, reason: str) -> None:
         """Record the parameter ``name`` and why it is rejected."""
-        super().__init__(f'invalid parameter {name!r}: {reason}')
+        super().__init__(f'parameter {name}', reason)
         self.parameter = name
 
 
 def default_output_path(now: datetime.datetime | None = None) -> str:
-    """Return ``runs/bag_<UTC timestamp>``, the bag folder used when ``output`` is empty."""
-    now = now or datetime.datetime.now(datetime.timezone.utc)
-    return os.path.join('runs', now.strftime('bag_%Y%m%dT%H%M%SZ'))
-
-
-def import_message_type(type_name: str) -> type:
-    """Return the Python class of ``pkg/msg/Type``.
-
-    Raises:
-        ValueError: the name is malformed or the type is not installed.
-
-    """
-    parts = type_name.split('/')
-    if len(parts) != 3 or not all(parts):
-        raise ValueError(f'type name {type_name!r} is not of the form pkg/msg/Type')
-    try:
-        module = importlib.import_module(f'{parts[0]}.{parts[1]}')
-        return getattr(module, parts[2])
-    except (ImportError, AttributeError) as error:
-        raise ValueError(f'type {type_name} is not installed: {error}') from None
+    """Return ``rosbag2_YYYY_MM_DD-HH_MM_SS`` (local time, as ``ros2 bag record`` names it)."""
+    now = now or datetime.datetime.now()
+    return now.strftime('rosbag2_%Y_%m_%d-%H_%M_%S')
 
 
 def _duration_ns(duration: object) -> int:
@@ -146,7 +132,7 @@ class _PolledGroup(CallbackGroup):
         return False
 
 
-class RecorderNode(Node):
+class RecorderNode(PackageNode):
     """Record the topics of the graph into a rosbag2 MCAP bag folder.
 
     Parameters (read at start): ``output``, ``topics``, ``discovery_period_s``,
@@ -161,29 +147,25 @@ class RecorderNode(Node):
         parameter_overrides: list[Parameter] | None = None,
         **node_options: Any,
     ) -> None:
-        """Declare the parameters, create the bag and start discovery.
+        """Declare the parameters, create the bag, subscribe and start discovery.
 
-        Args:
-            context: the rclpy context; the default context if None.
-            parameter_overrides: values of the parameters, e.g. ``Parameter('output', ...)``.
-            **node_options: further keyword options of ``rclpy.node.Node``.
-
-        Raises:
-            ParameterError: a parameter is malformed or the bag cannot be created.
-
+        :param context: the rclpy context; the default context if None.
+        :param parameter_overrides: values of the parameters, e.g. ``Parameter('output', ...)``.
+        :param node_options: further keyword options of ``rclpy.node.Node``.
+        :raises ParameterError: a parameter is malformed or the bag cannot be created.
         """
-        super().__init__(NODE_NAME, context=context, parameter_overrides=parameter_overrides,
-                         **node_options)
         self._writer: BagWriter | None = None
         self._discovery_timer = self._poll_timer = None
+        super().__init__(NODE_NAME, context=context, parameter_overrides=parameter_overrides,
+                         **node_options)
         self._subscribed: dict[str, object] = {}
         self._warned: set[str] = set()
         self._write_errors = 0
         self._failure: RecordingError | None = None
         self._polled = _PolledGroup()
         try:
-            output, topics, discovery_period_s, flush_period_s = self._read_parameters()
-            self._explicit_topics = self._resolve_topics(topics)
+            output, topic_list, discovery_period_s, flush_period_s = self._read_parameters()
+            self._explicit_topics = self._resolve_topics(topic_list)
             try:
                 self._writer = BagWriter(output, flush_period_s=flush_period_s)
             except RecordingError as error:
@@ -191,10 +173,12 @@ class RecorderNode(Node):
         except ParameterError:
             super().destroy_node()
             raise
-        self._diagnostics = self.create_publisher(DiagnosticArray, TOPIC_DIAGNOSTICS, 10)
+        self._diagnostics = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name,
+                                                  PROFILES[topics.DIAGNOSTICS])
         self.get_logger().info(f'recording to bag folder {self._writer.bag_path}')
         self._discovery_timer = self.create_timer(discovery_period_s, self.discover_topics)
         self._poll_timer = self.create_timer(POLL_PERIOD_S, self.poll)
+        self._subscribe_package_topics()
         self.discover_topics()
 
     @property
@@ -217,7 +201,7 @@ class RecorderNode(Node):
         declarations = [
             ('output', '', ParameterDescriptor(
                 description='Bag folder to create (absent or empty); empty means '
-                            'runs/bag_<UTC timestamp> under the working directory.',
+                            'rosbag2_YYYY_MM_DD-HH_MM_SS in the working directory.',
                 read_only=True)),
             ('topics', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
                 description='Topics to record; empty or unset means every topic except '
@@ -284,6 +268,33 @@ class RecorderNode(Node):
                     return
                 self._warn_once(f'subscribe:{topic}', f'cannot record {topic}: {error}')
 
+    def _subscribe_package_topics(self) -> None:
+        """Subscribe to the package's own topics now, with their known types and QoS."""
+        for package_topic in topics.PACKAGE_TOPICS:
+            topic = self.resolve_topic_name(package_topic.name)
+            if not self._wanted(topic):
+                continue
+            profile = PROFILES[package_topic]
+            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=SUBSCRIPTION_DEPTH,
+                             reliability=profile.reliability, durability=profile.durability)
+            self._add_subscription(topic, package_topic.type, qos, [profile], '')
+
+    def _add_subscription(self, topic: str, type_name: str, qos: QoSProfile,
+                          offers: list[QoSProfile], type_hash: str) -> None:
+        message_type = import_message_type(type_name)
+        definition = self._writer.add_topic(
+            topic, type_name, offered_qos=[offered_qos_from_profile(p) for p in offers],
+            type_description_hash=type_hash)
+        if definition.encoding == ENCODING_UNKNOWN:
+            self._warn_once(f'definition:{topic}',
+                            f'no message definition for {type_name}: {definition.error}')
+        self._subscribed[topic] = self.create_subscription(
+            message_type, topic, functools.partial(self._record, topic), qos, raw=True,
+            callback_group=self._polled)
+        self.get_logger().info(
+            f'recording {topic} [{type_name}] ({qos.reliability.name.lower()}, '
+            f'{qos.durability.name.lower()})')
+
     def _subscribe(self, topic: str, type_name: str) -> None:
         # The recorder's own publications (its diagnostics) are not recorded.
         me = (self.get_name(), self.get_namespace())
@@ -291,7 +302,6 @@ class RecorderNode(Node):
                  if info.topic_type == type_name and (info.node_name, info.node_namespace) != me]
         if not infos:
             return
-        message_type = import_message_type(type_name)
         profiles = [info.qos_profile for info in infos]
         qos = adapted_qos(profiles)
         for policy, wanted in (('reliability', ReliabilityPolicy.RELIABLE),
@@ -303,18 +313,7 @@ class RecorderNode(Node):
                                 f'{getattr(qos, policy).name.lower()}')
         hashes = [str(info.topic_type_hash) for info in infos]
         type_hash = next((h for h in hashes if h.startswith('RIHS')), '')
-        definition = self._writer.add_topic(
-            topic, type_name, offered_qos=[offered_qos_from_profile(p) for p in profiles],
-            type_description_hash=type_hash)
-        if definition.encoding == ENCODING_UNKNOWN:
-            self._warn_once(f'definition:{topic}',
-                            f'no message definition for {type_name}: {definition.error}')
-        self._subscribed[topic] = self.create_subscription(
-            message_type, topic, functools.partial(self._record, topic), qos, raw=True,
-            callback_group=self._polled)
-        self.get_logger().info(
-            f'recording {topic} [{type_name}] ({qos.reliability.name.lower()}, '
-            f'{qos.durability.name.lower()})')
+        self._add_subscription(topic, type_name, qos, profiles, type_hash)
 
     def poll(self) -> None:
         """Record the messages queued on every subscription (run by a timer)."""
@@ -353,6 +352,7 @@ class RecorderNode(Node):
         if self._failure is not None:
             return
         self._failure = failure
+        self.stop_future.set_result(failure)   # ends the process's spin: exit code 74
         for timer in (self._discovery_timer, self._poll_timer):
             timer.cancel()
         for subscription in self._subscribed.values():
@@ -407,6 +407,17 @@ class RecorderNode(Node):
         else:
             print(f'{NODE_NAME}: {text}', flush=True)
 
+    def exit_code(self) -> int:
+        """74 after a write failure, else 0."""
+        return EXIT_RECORDING_FAILED if self._failure is not None else EXIT_OK
+
+    def finish(self) -> None:
+        """Finish the bag and, after a failure, let its ERROR status reach the subscribers."""
+        self.stop()
+        if self._failure is not None and self.context.ok():
+            self.wait_for_diagnostics(1.0)
+        super().finish()
+
     def destroy_node(self) -> None:
         """Finish the bag, then destroy the node."""
         self.stop()
@@ -419,57 +430,13 @@ def _stamp(info: object, key: str) -> int | None:
     return value if isinstance(value, int) and 0 < value <= INT64_MAX else None
 
 
-def main(args: list[str] | None = None) -> None:
+def main(args: list[str] | None = None) -> int:
     """Run the recorder until SIGINT or SIGTERM (exit code 0).
 
     Exit code 2 on a bad parameter or an unusable ``output``, 74 after a write failure.
     """
-    requested: list[int] = []
-    wake: list[object] = []
-
-    def request_stop(signum: int, frame: object) -> None:
-        # Never shut rclpy down here: the handler runs between two bytecodes of the executor,
-        # possibly while it holds the context. Wake the loop below instead.
-        requested.append(signum)
-        for guard in wake:
-            guard.trigger()
-
-    # Installed before rclpy.init so that rclpy's own handlers, which wake the executor at
-    # once, chain to them.
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, request_stop)
-    rclpy.init(args=args)
-    node = None
-    exit_code = 0
-    try:
-        node = RecorderNode()
-        wake.append(node.create_guard_condition(lambda: None))
-        print(f'recorder: bag folder {node.bag_path}', flush=True)
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while not requested and node.failure is None and rclpy.ok():
-            executor.spin_once()
-        node.stop()
-        if node.failure is not None:
-            node.wait_for_diagnostics(1.0)
-            exit_code = EXIT_RECORDING_FAILED
-    except ParameterError as error:
-        print(f'{NODE_NAME}: {error}', file=sys.stderr, flush=True)
-        exit_code = EXIT_BAD_PARAMETER
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:
-        # Another shutdown of the context can invalidate it while the executor builds its
-        # wait set (RCLError instead of ExternalShutdownException): that is a shutdown too.
-        if rclpy.ok():
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    if exit_code:
-        sys.exit(exit_code)
+    return run_node(RecorderNode, NODE_NAME, args)
 
 
 if __name__ == '__main__':
-    main()
+    raise SystemExit(main())

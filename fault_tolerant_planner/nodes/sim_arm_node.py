@@ -6,21 +6,23 @@ fault).
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
-from rclpy.node import Node
+from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from fault_tolerant_planner import topics
 from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.scenario import load_scenario
 from fault_tolerant_planner.nodes.conversions import (
     diagnostics, joint_positions, joint_state, MessageError)
-from fault_tolerant_planner.nodes.node_support import counting_publisher, declare, run_node
-from fault_tolerant_planner.nodes.qos import (
-    EVENT, STREAM, TOPIC_COMMANDS, TOPIC_DIAGNOSTICS, TOPIC_LOCK, TOPIC_STATES)
+from fault_tolerant_planner.nodes.node_support import PackageNode, run_node
+from fault_tolerant_planner.nodes.qos import PROFILES
 from fault_tolerant_planner.paths import config_file
 
+NODE_NAME = 'sim_arm'
 
-class SimArmNode(Node):
+
+class SimArmNode(PackageNode):
     """Kinematic arm: q advances by the latest commanded velocity every integration step."""
 
     def __init__(self, **node_options) -> None:
@@ -28,22 +30,23 @@ class SimArmNode(Node):
 
         :param node_options: passed to :class:`rclpy.node.Node` (context, overrides, ...).
         """
-        super().__init__('sim_arm', **node_options)
-        scenario_file = declare(self, 'scenario', 'scenario_4_3.yaml',
+        super().__init__(NODE_NAME, **node_options)
+        declare = self.declare_checked
+        scenario_file = declare('scenario', 'scenario_4_3.yaml',
                                 'Scenario YAML (name in config/ or path): arm and start q')
-        self.rate_hz = declare(self, 'rate_hz', 100.0, 'Integration and publish rate, Hz',
+        self.rate_hz = declare('rate_hz', 100.0, 'Integration and publish rate, Hz',
                                floating_range=(1.0, 2000.0))
-        self.timeout_s = declare(self, 'command_timeout_s', 0.2,
+        self.timeout_s = declare('command_timeout_s', 0.5,
                                  'Stop (zero velocity) if no command arrives for this long, s',
-                                 floating_range=(0.01, 10.0))
-        self.noise_std = declare(self, 'velocity_noise_std', 0.0,
+                                 floating_range=(0.01, 10.0), read_only=False)
+        self.noise_std = declare('velocity_noise_std', 0.0,
                                  'Std. dev. of Gaussian noise on measured velocities, rad/s',
                                  floating_range=(0.0, 1.0))
-        self.noise = np.random.default_rng(declare(self, 'noise_seed', 0,
+        self.noise = np.random.default_rng(declare('noise_seed', 0,
                                                    'Seed of the measurement noise',
                                                    integer_range=(0, 2**31 - 1)))
         self.wait_for_subscribers = declare(
-            self, 'wait_for_subscribers', 0,
+            'wait_for_subscribers', 0,
             'Publish joint_states only once this many subscriptions have matched',
             integer_range=(0, 100))
         if not scenario_file:
@@ -55,14 +58,26 @@ class SimArmNode(Node):
         self.locked: set[int] = set()
         self.last_command_ns: int | None = None
         self.rejected = 0
-        self.state_pub = counting_publisher(self, JointState, TOPIC_STATES, STREAM)
-        self.diag_pub = counting_publisher(self, DiagnosticArray, TOPIC_DIAGNOSTICS, 10,
-                                           when_subscribed=True)
-        self.create_subscription(JointState, TOPIC_COMMANDS, self.on_command, STREAM)
-        self.create_subscription(String, TOPIC_LOCK, self.on_lock, EVENT)
+        self.state_pub = self.counting_publisher(JointState, topics.JOINT_STATES.name,
+                                                 PROFILES[topics.JOINT_STATES])
+        self.diag_pub = self.counting_publisher(DiagnosticArray, topics.DIAGNOSTICS.name,
+                                                PROFILES[topics.DIAGNOSTICS],
+                                                when_subscribed=True)
+        self.create_subscription(JointState, topics.JOINT_COMMANDS.name, self.on_command,
+                                 PROFILES[topics.JOINT_COMMANDS])
+        self.create_subscription(String, topics.JOINT_LOCK.name, self.on_lock,
+                                 PROFILES[topics.JOINT_LOCK])
+        self.add_on_set_parameters_callback(self.on_set_parameters)
         self.create_timer(1.0 / self.rate_hz, self.on_step)
         self.create_timer(1.0, self.on_diagnostics)
         self._last_step_ns = self.get_clock().now().nanoseconds
+
+    def on_set_parameters(self, parameters) -> SetParametersResult:
+        """Take a run-time change of ``command_timeout_s`` (its range is checked by rclpy)."""
+        for parameter in parameters:
+            if parameter.name == 'command_timeout_s':
+                self.timeout_s = float(parameter.value)
+        return SetParametersResult(successful=True)
 
     def on_command(self, msg: JointState) -> None:
         """Take the commanded velocities (matched by joint name)."""
@@ -111,14 +126,14 @@ class SimArmNode(Node):
         locked = [self.joint_names[k] for k in sorted(self.locked)]
         level = DiagnosticStatus.WARN if locked else DiagnosticStatus.OK
         self.diag_pub.publish(diagnostics(
-            self.get_clock().now().to_msg(), 'sim_arm', 'sim_arm', level,
+            self.get_clock().now().to_msg(), NODE_NAME, NODE_NAME, level,
             f'locked: {locked}' if locked else 'all joints healthy',
             {'locked_joints': locked, 'rejected_commands': self.rejected}))
 
 
 def main(args: list[str] | None = None) -> int:
     """Run the simulated arm."""
-    return run_node(SimArmNode, args)
+    return run_node(SimArmNode, NODE_NAME, args)
 
 
 if __name__ == '__main__':

@@ -1,9 +1,11 @@
 """``ftplanner demo``: the closed loop with a lock injected on a topic, recorded to MCAP.
 
 Starts the recorder, planner, fault-monitor and simulated-arm nodes as separate processes (each
-in its own process group), waits until they see each other, publishes the lock on
-``fault/joint_lock`` when the task reaches the requested time, waits for the end, stops every
-node with SIGINT, and summarises the recording.
+in its own process group, through the same entry points as ``ros2 run``), waits until they see
+each other, starts the task with the ``planner/start`` service, publishes the lock on
+``fault/joint_lock`` when the task reaches the requested time (by the planner's
+``planner/task_time``), waits for the end, stops every node with SIGINT, and summarises the
+recording.
 """
 
 from dataclasses import dataclass
@@ -17,9 +19,9 @@ import time
 
 import numpy as np
 
+from fault_tolerant_planner import topics
+
 HARDWARE_FAULT = 'hardware/fault'
-PLANNER_TOPICS = ('joint_commands', 'planner/desired_position', 'planner/actual_position',
-                  'planner/coefficient', 'planner/velocity_jump')
 
 
 @dataclass
@@ -46,8 +48,10 @@ def child_environment() -> dict:
 
 def start_node(executable: str, parameters: dict, log_dir: Path, *,
                remaps: dict | None = None) -> subprocess.Popen:
-    """Start ``python -m fault_tolerant_planner.nodes.<executable>`` in its own session."""
-    args = [sys.executable, '-m', f'fault_tolerant_planner.nodes.{executable}', '--ros-args']
+    """Start the node ``executable`` in its own session; its log and counts go to ``log_dir``."""
+    args = [sys.executable, '-m', 'fault_tolerant_planner.nodes.executables', executable,
+            '--ros-args']
+    parameters = {**parameters, 'counts_file': str(log_dir / f'{executable}.counts.json')}
     for key, value in parameters.items():
         args += ['-p', f'{key}:={value}']
     for source, target in (remaps or {}).items():
@@ -70,14 +74,15 @@ def stop(process: subprocess.Popen, timeout_s: float = 10.0) -> int:
 
 
 def run_demo(options: DemoOptions) -> dict:
-    """Run the closed loop once; return the summary figures (see :func:`print_summary`)."""
+    """Run the closed loop once; return the summary figures (see :func:`format_summary`)."""
     import rclpy
     from rclpy.node import Node
-    from sensor_msgs.msg import JointState
+    from sensor_msgs.msg import TimeReference
     from std_msgs.msg import String
+    from std_srvs.srv import Trigger
 
     from fault_tolerant_planner.core.scenario import load_scenario
-    from fault_tolerant_planner.nodes.qos import EVENT, STREAM
+    from fault_tolerant_planner.nodes.qos import PROFILES
     from fault_tolerant_planner.paths import config_file
 
     scenario = load_scenario(config_file(options.scenario))
@@ -100,11 +105,18 @@ def run_demo(options: DemoOptions) -> dict:
     processes = {}
     rclpy.init()
     node = Node('demo')
-    commands = []
-    node.create_subscription(JointState, 'joint_commands', commands.append, STREAM)
+    ticks = []     # task times of the planner's ticks, s
+    node.create_subscription(
+        TimeReference, topics.TASK_TIME.name,
+        lambda m: ticks.append((m.source, m.time_ref.sec + m.time_ref.nanosec * 1e-9)),
+        PROFILES[topics.TASK_TIME])
+    start = node.create_client(Trigger, topics.START_SERVICE)
     # Unreported: only the arm hears the fault; the monitor has to detect it.
-    fault_topic = HARDWARE_FAULT if options.unreported else 'fault/joint_lock'
-    lock_pub = node.create_publisher(String, fault_topic, EVENT)
+    fault_topic = HARDWARE_FAULT if options.unreported else topics.JOINT_LOCK.name
+    lock_pub = node.create_publisher(String, fault_topic, PROFILES[topics.JOINT_LOCK])
+
+    def task_time_reached(t: float) -> bool:
+        return any(mode != 'idle' and time_s >= t - 1e-9 for mode, time_s in ticks)
     try:
         processes['recorder_node'] = start_node('recorder_node', {'output': str(bag)},
                                                 out / 'logs')
@@ -112,25 +124,29 @@ def run_demo(options: DemoOptions) -> dict:
         processes['fault_monitor_node'] = start_node(
             'fault_monitor_node', {'arm': str(scenario_arm_file(options.scenario))},
             out / 'logs')
-        _wait(node, lambda: _recorder_ready(node, PLANNER_TOPICS + (
-            fault_topic, 'planner/locked_joints', 'diagnostics')),
+        _wait(node, lambda: _recorder_ready(node, [t.name for t in topics.PLANNER_TOPICS] + [
+            fault_topic, topics.LOCKED_JOINTS.name, topics.DIAGNOSTICS.name]),
               options.timeout_s, processes, 'the recorder to subscribe to the graph')
         processes['sim_arm_node'] = start_node(
             'sim_arm_node', {'scenario': str(config_file(options.scenario)),
                              'wait_for_subscribers': 3}, out / 'logs',
             remaps={'fault/joint_lock': HARDWARE_FAULT} if options.unreported else None)
-        _wait(node, lambda: len(commands) > 0, options.timeout_s, processes,
-              'the first command')
-        n_ticks = int(round(scenario.duration / scenario.control_interval))
+        _wait(node, lambda: len(ticks) > 0 and start.service_is_ready(), options.timeout_s,
+              processes, 'the planner to hold the arm and offer ' + topics.START_SERVICE)
+        started = start.call_async(Trigger.Request())
+        _wait(node, started.done, options.timeout_s, processes, topics.START_SERVICE)
+        if not started.result().success:
+            raise RuntimeError(f'{topics.START_SERVICE}: {started.result().message}')
         if options.lock is not None:
-            lock_tick = int(round(options.at / scenario.control_interval))
-            _wait(node, lambda: len(commands) > lock_tick, options.timeout_s, processes,
+            # Every subscriber of the fault topic (arm, monitor, recorder) must hear it.
+            subscribers = 2 if options.unreported else 3
+            _wait(node, lambda: lock_pub.get_subscription_count() >= subscribers,
+                  options.timeout_s, processes, 'the subscribers of the fault topic')
+            _wait(node, lambda: task_time_reached(options.at), options.timeout_s, processes,
                   f'task time {options.at} s')
-            _wait(node, lambda: lock_pub.get_subscription_count() > 0, options.timeout_s,
-                  processes, 'a subscriber of the fault topic')
             lock_pub.publish(String(data=options.lock))
-        _wait(node, lambda: len(commands) > n_ticks + 10, options.timeout_s, processes,
-              'the end of the task')
+        _wait(node, lambda: task_time_reached(scenario.duration + 0.5), options.timeout_s,
+              processes, 'the end of the task')
     finally:
         codes = _stop_all(node, processes)
         node.destroy_node()
@@ -144,14 +160,11 @@ def run_demo(options: DemoOptions) -> dict:
 
 
 def published_counts(log_dir: Path) -> dict[str, int]:
-    """Messages each node says it published (its last log line), summed per topic."""
-    from fault_tolerant_planner.nodes.node_support import PUBLISHED_PREFIX
+    """Messages the nodes published (their ``counts_file`` at exit), summed per topic."""
     totals: dict[str, int] = {}
-    for log in sorted(log_dir.glob('*.log')):
-        for line in log.read_text(errors='replace').splitlines():
-            if line.startswith(PUBLISHED_PREFIX):
-                for topic, count in json.loads(line[len(PUBLISHED_PREFIX):]).items():
-                    totals[topic] = totals.get(topic, 0) + count
+    for counts in sorted(log_dir.glob('*.counts.json')):
+        for topic, count in json.loads(counts.read_text()).items():
+            totals[topic] = totals.get(topic, 0) + count
     return totals
 
 
