@@ -8,9 +8,12 @@ Three figures, each next to a baseline measured here so that the ratio is visibl
    a random subset of pairs and extrapolated to all of them.
 2. Section 4.4 sweep: ``sweep.lock_sweep`` with a lock at each of the 240 control steps.
    Baseline: one ``simulate`` per lock step (all of them, or a subset extrapolated).
-3. One planner tick: ``resolved_rate.rate_terms`` at a single configuration, all joints
-   healthy and with joint 2 locked. Baseline: explicit 4 x 4 forward kinematics,
-   ``numpy.linalg.pinv`` and the gradient from the n x n Jacobian derivative.
+3. One planner tick: ``resolved_rate.rate_terms`` at a single configuration, as the planner
+   calls it (the plain-numpy single-configuration path, ``rate_terms_single``), all joints
+   healthy and with joint 2 locked; also its first call on a new model, which builds the
+   model's cached constants (there is no code generation or compilation). Baseline: explicit
+   4 x 4 forward kinematics, ``numpy.linalg.pinv`` and the gradient from the n x n Jacobian
+   derivative.
 
 Usage: ``python bench/bench_offline.py [--quick]``. Times are wall-clock
 (:func:`time.perf_counter`) after a warm-up; the offline figures are the best of a few
@@ -171,6 +174,15 @@ def baseline_tick(model, q: np.ndarray, xd: np.ndarray, healthy: np.ndarray):
     return task, null, manip.w, end
 
 
+def first_tick(scenario) -> float:
+    """Wall time of the first ``rate_terms`` call on a newly loaded arm model, s."""
+    model = load_scenario(SCENARIO).arm
+    healthy = healthy_mask(model.n_joints, ())
+    start = time.perf_counter()
+    rate_terms(model, scenario.start_configuration, np.array([0.01, 0.0, 0.0]), healthy)
+    return time.perf_counter() - start
+
+
 def bench_tick(scenario, locked: tuple[int, ...], calls: int
                ) -> tuple[np.ndarray, np.ndarray]:
     """Per-call times (s) of ``rate_terms`` and of the baseline at ``calls`` configurations."""
@@ -187,7 +199,7 @@ def bench_tick(scenario, locked: tuple[int, ...], calls: int
                 and np.allclose(ours.null, base[1], rtol=1e-6, atol=1e-9 * scale)):
             raise RuntimeError('rate_terms and the baseline disagree')
     arguments = [(model, q[k], xd[k], healthy) for k in range(calls)]
-    per_call(rate_terms, arguments[:200])
+    per_call(rate_terms, arguments[:50])
     per_call(baseline_tick, arguments[:50])
     return per_call(rate_terms, arguments), per_call(baseline_tick, arguments)
 
@@ -210,13 +222,15 @@ def main(argv=None) -> int:
                  f'{base:.2f} s', base / ours, '<= 0.3 s', bool(ours <= 0.3)))
     notes.append(f'4.4 sweep baseline: {label}')
     calls = 300 if args.quick else 3000
+    first = first_tick(scenario)
     for name, locked in (('full', ()), ('joint 2 locked', (scenario.lock_index,))):
         ours_t, base_t = bench_tick(scenario, locked, calls)
         om, op = np.median(ours_t) * 1e6, np.percentile(ours_t, 90) * 1e6
         bm, bp = np.median(base_t) * 1e6, np.percentile(base_t, 90) * 1e6
         rows.append((f'tick rate_terms, {name}', f'{om:.1f} us (p90 {op:.1f})',
                      f'{bm:.1f} us (p90 {bp:.1f})', bm / om, '<= 50 us median', bool(om <= 50.0)))
-    notes.append(f'tick: median and p90 over {calls} single calls each')
+    notes.append(f'tick: median and p90 over {calls} single calls each; first call on a new '
+                 f'model {first * 1e6:.0f} us (builds its constants; nothing is compiled)')
 
     widths = [max(len(HEADER[i]), *(len(_cell(r[i])) for r in rows)) for i in range(6)]
     print(' | '.join(h.ljust(w) for h, w in zip(HEADER, widths)))

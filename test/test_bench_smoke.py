@@ -15,4 +15,6 @@ def test_bench_quick_run_prints_the_table():
     assert [cell.strip() for cell in header.split('|')] == [
         'task', 'ours', 'baseline', 'ratio', 'target', 'met?']
     assert '4.3 sampling' in out.stdout and '4.4 sweep' in out.stdout
-    assert 'tick rate_terms' in out.stdout
+    assert 'tick rate_terms, full' in out.stdout
+    assert 'tick rate_terms, joint 2 locked' in out.stdout
+    assert 'first call on a new model' in out.stdout
