@@ -78,7 +78,7 @@ def test_frames_match_the_link_transforms(arm, configurations):
 
 
 def _reduced_w(model, q, mask):
-    """sqrt(det(J J^T)) of the reduced position Jacobian from numpy's determinant, m^3."""
+    """Return sqrt(det(J J^T)) of the reduced Jacobian from numpy's determinant, m^3."""
     jac = kin.position_jacobian(model, q)[:, mask]
     return np.sqrt(np.linalg.det(jac @ jac.T))
 

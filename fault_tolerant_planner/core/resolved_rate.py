@@ -148,7 +148,7 @@ def _rate_terms_chunk(model: ArmModel, q: np.ndarray, xd: np.ndarray, healthy: n
 
 def _single_frames(model: ArmModel, q: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Joint axes z_i and points o_i (shape (n, 3)) and p_e (shape (3,), m) of one configuration.
+    """Return the joint axes z_i, points o_i (n, 3) and p_e (3,) (m) of one configuration.
 
     The frames of :func:`kinematics.frame_chain` composed as 4 x 4 matrices: a product of
     small matrices costs less here than the batched chain does for a batch of one.
@@ -170,7 +170,7 @@ def _single_frames(model: ArmModel, q: np.ndarray
 
 
 def _later(n: int) -> np.ndarray:
-    """Mask of the pairs (l, i) with i > l, shape (n, n, 1) (cached per n)."""
+    """Return the mask of the pairs (l, i) with i > l, shape (n, n, 1) (cached per n)."""
     if n not in _LATER:
         _LATER[n] = (np.arange(n)[:, None] < np.arange(n)[None, :])[:, :, None]
     return _LATER[n]
