@@ -74,12 +74,13 @@ def test_direct_file_round_trip_and_planner_use(direct, scenario_43, tmp_path):
 
 
 def test_unknown_joint_file_and_bad_combinations(tmp_path, capsys):
+    # On 4.3 the shared c(t) makes joint_2's locks worse: no gain, written only on request.
     out = tmp_path / 'any.yaml'
-    assert main(['precompute', '--method', 'direct', '--joint', 'any', '--out',
-                 str(out)]) == 0
+    assert main(['precompute', '--method', 'direct', '--joint', 'any', '--allow-no-gain',
+                 '--out', str(out)]) == 4
     loaded = load_coefficient_file(out, locked_joint='joint_6')      # any joint accepted
-    assert loaded.locked_joint == 'any'
-    assert set(loaded.data['joints_left_out']) == {'joint_3', 'joint_4'}
+    assert loaded.locked_joint == 'any' and loaded.no_gain
+    assert set(loaded.data['joints_left_out']) == {'joint_1', 'joint_3', 'joint_4'}
     capsys.readouterr()
     assert main(['precompute', '--joint', 'any', '--out', str(tmp_path / 'x.yaml')]) == 2
     assert 'needs --method direct' in capsys.readouterr().err
@@ -114,6 +115,18 @@ def test_report_command():
         if row['recoverable']:
             assert row['gives_up'] == pytest.approx(row['own_reduction']
                                                     - row['unknown_joint_reduction'])
+    # The per-joint table of 4.3: a reduction where precompute writes a file, else the reason.
+    joints = figures['joints']
+    assert joints['joint_2']['paper']['status'] == joints['joint_2']['direct']['status'] == 'ok'
+    assert joints['joint_2']['direct']['avg_reduction'] >= 0.85
+    for name in ('joint_3', 'joint_4'):
+        assert joints[name]['direct']['status'] == 'infeasible'
+        assert 'c = 0 fails as well' in joints[name]['direct']['reason']
+    assert joints['joint_6']['paper']['status'] == 'infeasible'
+    assert 'segment point' in joints['joint_6']['paper']['reason']
+    assert all('does not move the end-effector' in joints['joint_7'][m]['reason']
+               for m in ('paper', 'direct'))
+    assert figures['unknown_joint']['status'] == 'no_gain'
     delays = figures['detection_delay']
     assert [d['delay_ticks'] for d in delays] == [0, 1, 2, 3, 5]
     deviations = [d['max_position_deviation_m'] for d in delays]

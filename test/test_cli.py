@@ -70,3 +70,28 @@ def test_bad_arguments_exit_2_with_one_line(argv, message, capsys, tmp_path, mon
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1
     assert not (tmp_path / 'x.csv').exists()
+
+
+def test_simulate_reports_a_run_that_leaves_a_limit(tmp_path, capsys):
+    out_csv = tmp_path / 'run.csv'
+    assert main(['simulate', '--lock', 'joint_4', '--at', '9.15', '--csv', str(out_csv)]) == 0
+    err = capsys.readouterr().err
+    assert ('warning: joint_4 locked at t_f = 9.15 s: joint_5 acceleration at t = 9.85 s: '
+            '83.1 rad/s^2 > 0.5 rad/s^2 limit') in err
+    checks = json.loads((tmp_path / 'run.checks.json').read_text())
+    assert not checks['within_limits_and_threshold']
+    assert {v['check'] for v in checks['violations']} >= {'acceleration', 'position'}
+    assert main(['simulate', '--lock', 'joint_2', '--at', '6', '--csv', str(out_csv)]) == 0
+    assert 'warning' not in capsys.readouterr().err
+    checks = json.loads((tmp_path / 'run.checks.json').read_text())
+    assert checks == {'within_limits_and_threshold': True, 'violations': []}
+
+
+def test_help_is_fast_and_imports_no_numerics():
+    code = ('import sys, time; t = time.perf_counter(); '
+            'from fault_tolerant_planner.tools.cli import build_parser; build_parser(); '
+            'print(sorted(m for m in ("scipy", "matplotlib", "scipy.optimize") '
+            'if m in sys.modules))')
+    done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                          check=True)
+    assert done.stdout.strip() == '[]'

@@ -5,6 +5,8 @@ arm, path or joint is refused with the field named. Units: t in s, c in rad^2/(m
 in rad/s. ``method: paper`` holds the polynomial of eq. (31) (coefficients a_0..a_s in
 ascending powers of t) and its segment points; ``method: direct`` holds the Bernstein weights
 of :mod:`direct_fit`. ``locked_joint: any`` marks a c(t) made for a lock of an unknown joint.
+``no_gain: true`` (with ``no_gain_reason``) marks a c(t) that passed the checks but does not
+beat c = 0, written for study only (``precompute --allow-no-gain``).
 """
 
 from dataclasses import dataclass
@@ -34,12 +36,15 @@ class CoefficientFile:
     :ivar locked_joint: the joint it was made for.
     :ivar method: how it was made (``paper``: samples then fit).
     :ivar data: the whole parsed file.
+    :ivar no_gain: the c(t) does not beat c = 0 (written for study only); a planner that
+        loads it should warn.
     """
 
     function: CoefficientFunction | BernsteinCoefficient
     locked_joint: str
     method: str
     data: dict
+    no_gain: bool = False
 
 
 def _header(scenario: Scenario, method: str) -> dict:
@@ -139,8 +144,11 @@ def load_coefficient_file(path: str | Path, *, scenario: Scenario | None = None,
     if locked_joint is not None and joint not in (locked_joint, ANY_JOINT):
         raise ConfigError('locked_joint', f'the file was made for {joint!r}, not '
                           f'{locked_joint!r}', source=source)
+    no_gain = data.get('no_gain', False)
+    if not isinstance(no_gain, bool):
+        raise ConfigError('no_gain', f'must be true or false, got {no_gain!r}', source=source)
     return CoefficientFile(function=function, locked_joint=str(joint), method=method,
-                           data=data)
+                           data=data, no_gain=no_gain)
 
 
 def _direct_function(data: dict, source: str) -> BernsteinCoefficient:

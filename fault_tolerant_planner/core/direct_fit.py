@@ -16,9 +16,21 @@ f = 1..N (and over joints k with weights, for a lock of an unknown joint) of
 With the configurations held at those of the current c(t), each jump is affine in b and the
 mean of norms is convex; it is minimised (BFGS, analytic gradient), the run is redone with the
 new c(t), and this is repeated until b settles (a Gauss-Newton-like fixed point, since c moves
-the configurations only slightly). The result is then checked with the exact sweep, and b is
-shrunk towards 0 until, at every lock time, the deviation is within the position threshold
-(eq. 26) or, where even c = 0 exceeds it (a lock of an elbow joint), no worse than with c = 0.
+the configurations only slightly).
+
+Stopping rule: the outer iteration stops when ||b_new - b|| <= 1e-3 ||b_new|| (b settled to
+0.1 %; the exact objective has then settled to about 1e-7 relative on 4.3, 9 iterations);
+after ``max_iterations`` (30) without that the result says it did not converge. Each inner
+BFGS solve must converge: scipy's success, or its "precision loss" stop with a gradient
+norm <= 1e-6 of the objective value (b in units of 1e-3), i.e. flat to rounding; else the
+result says which iteration failed and why. The best exact iterate is kept (the fixed point
+can overshoot).
+
+The result is then checked at every control tick with the exact sweeps
+(:func:`feasibility.check_coefficient`: eq. 12 for the lock-free run and every locked run,
+the position threshold of eq. 26). If it fails and c = 0 passes, b is shrunk towards 0 by
+bisection on the factor (8 halvings, the largest passing factor kept); if c = 0 fails as
+well, no shrink can be trusted to help and the result is a failure naming the breach.
 
 For a lock of an unknown joint the default weight of joint k is 1 / (its mean jump with
 c = 0), so the objective is the mean *relative* jump: otherwise the locks with large jumps that
@@ -35,6 +47,7 @@ from scipy.optimize import minimize
 from scipy.special import comb
 
 from fault_tolerant_planner.core.arm_model import ArmModel
+from fault_tolerant_planner.core.feasibility import check_coefficient, CoefficientCheck
 from fault_tolerant_planner.core.joint_lock import healthy_mask
 from fault_tolerant_planner.core.path import TaskPath
 from fault_tolerant_planner.core.resolved_rate import rate_terms
@@ -42,6 +55,11 @@ from fault_tolerant_planner.core.simulation import function_table, healthy_runs
 from fault_tolerant_planner.core.sweep import lock_sweep
 
 SMOOTHING = 1e-9   # rad/s: ||r|| is replaced by sqrt(||r||^2 + SMOOTHING^2) in the solver
+SETTLED = 1e-3     # outer stopping rule: ||b_new - b|| <= SETTLED ||b_new||
+MAX_ITERATIONS = 30
+FLAT_GRADIENT = 1e-6   # BFGS "precision loss" accepted when ||grad|| <= this * objective
+SHRINK_HALVINGS = 8
+CONTRACTING = 0.05   # relative change of b below which the iteration is taken as contracting
 
 
 def bernstein_basis(times: np.ndarray, duration: float, degree: int) -> np.ndarray:
@@ -80,10 +98,15 @@ class DirectFit:
 
     :ivar function: the coefficient function.
     :ivar iterations: outer iterations used.
-    :ivar shrink: factor applied to b to meet the position threshold (1: none).
+    :ivar shrink: factor applied to b to pass the checks (1: none).
     :ivar sweeps: exact sweep per joint considered, {joint index: SweepResult}.
     :ivar uncompensated: the same with c = 0.
     :ivar objective: ``'mean'`` or ``'max'``.
+    :ivar success: the iteration converged and c(t) passes the checks (when a threshold was
+        given).  :ivar reason: why not, in one line, if not.
+    :ivar converged: the outer iteration settled and every inner solve converged.
+    :ivar check: the checks of the returned c(t) (None without a threshold).
+    :ivar joint_weights: the weight of each joint considered, shape (K,), in ``sweeps`` order.
     """
 
     function: BernsteinCoefficient
@@ -92,6 +115,11 @@ class DirectFit:
     sweeps: dict
     uncompensated: dict
     objective: str = 'mean'
+    success: bool = True
+    reason: str = ''
+    converged: bool = True
+    check: CoefficientCheck | None = None
+    joint_weights: np.ndarray | None = None
 
 
 def _jump_model(model: ArmModel, path: TaskPath, q0: np.ndarray, c_of_t: np.ndarray,
@@ -117,8 +145,12 @@ def _jump_model(model: ArmModel, path: TaskPath, q0: np.ndarray, c_of_t: np.ndar
 
 
 def _solve_surrogate(constants: np.ndarray, matrices: np.ndarray, joint_weights: np.ndarray,
-                     start: np.ndarray, worst: bool = False) -> np.ndarray:
-    """Minimise the weighted mean (or smooth max) of ||constant + matrix @ b||; convex."""
+                     start: np.ndarray, worst: bool = False) -> tuple[np.ndarray, str]:
+    """Minimise the weighted mean (or smooth max) of ||constant + matrix @ b||; convex.
+
+    :return: the minimiser b, and ``''`` if BFGS converged (see the module's stopping rule),
+        else its message.
+    """
     scale = 1e-3     # b is of order 1e-4: optimise x = b / scale, of order 0.1
     if worst:
         weights = np.broadcast_to(joint_weights[:, None], constants.shape[:2])
@@ -142,7 +174,9 @@ def _solve_surrogate(constants: np.ndarray, matrices: np.ndarray, joint_weights:
 
     result = minimize(objective, start / scale, jac=True, method='BFGS',
                       options={'gtol': 1e-12, 'maxiter': 500})
-    return result.x * scale
+    flat = (result.status == 2 and np.all(np.isfinite(result.jac))
+            and np.linalg.norm(result.jac) <= FLAT_GRADIENT * abs(result.fun))
+    return result.x * scale, '' if result.success or flat else str(result.message)
 
 
 def fit_direct(model: ArmModel, path: TaskPath, q0: np.ndarray, joints: list[int], *,
@@ -154,15 +188,15 @@ def fit_direct(model: ArmModel, path: TaskPath, q0: np.ndarray, joints: list[int
     :param joints: indices of the joints whose lock is considered.
     :param joint_weights: weight per joint (default: 1 / mean jump with c = 0).
     :param objective: ``'mean'`` or ``'max'`` of the weighted jumps.
-    :param iterations: outer iterations at most (default 6 for the mean, 15 for the max, whose
-        smoothing is refined at each).
+    :param iterations: outer iterations at most (default :data:`MAX_ITERATIONS`); the
+        result is not ``converged`` if b has not settled by then.
     :param degree: Bernstein degree p.
-    :param threshold: l of eq. (26), shape (3,), m; None: no check.
+    :param threshold: l of eq. (26), shape (3,), m; None: no checks (and no shrink).
     """
     if objective not in ('mean', 'max'):
         raise ValueError(f"objective must be 'mean' or 'max', got {objective!r}")
     worst = objective == 'max'
-    iterations = (15 if worst else 6) if iterations is None else iterations
+    iterations = MAX_ITERATIONS if iterations is None else iterations
     zero = np.zeros(path.n_steps + 1)
     uncompensated = {k: lock_sweep(model, path, q0, zero, (k,)) for k in joints}
     if joint_weights is None:
@@ -171,34 +205,83 @@ def fit_direct(model: ArmModel, path: TaskPath, q0: np.ndarray, joints: list[int
     joint_weights = np.asarray(joint_weights, dtype=float)
     basis = bernstein_basis(path.times, path.duration, degree)
 
-    def exact(b: np.ndarray) -> tuple[float, dict]:
-        sweeps = {k: lock_sweep(model, path, q0, basis @ b, (k,)) for k in joints}
+    def sweep_all(b: np.ndarray) -> dict:
+        return {k: lock_sweep(model, path, q0, basis @ b, (k,)) for k in joints}
+
+    def exact(sweeps: dict) -> float:
         if worst:
             return max(w * float(sweeps[k].jump_norm.max())
-                       for w, k in zip(joint_weights, joints)), sweeps
+                       for w, k in zip(joint_weights, joints))
         value = sum(w * sweeps[k].average_jump for w, k in zip(joint_weights, joints))
-        return value / joint_weights.sum(), sweeps
+        return value / joint_weights.sum()
 
     b = np.zeros(degree + 1)
-    best_value, best_sweeps = exact(b)
-    best, used = b, 0
+    best, best_sweeps = b, uncompensated
+    best_value = exact(uncompensated)
+    used, settled, failure, change = 0, False, '', np.inf
     for used in range(1, iterations + 1):
         constants, matrices = _jump_model(model, path, q0, basis @ b, joints, basis)
-        new = _solve_surrogate(constants, matrices, joint_weights, b, worst)
-        value, sweeps = exact(new)
-        if value < best_value:     # the fixed point can overshoot: keep the best exact run
-            best, best_value, best_sweeps = new, value, sweeps
-        if np.linalg.norm(new - b) <= 1e-6 * max(np.linalg.norm(new), 1e-12):
+        new, message = _solve_surrogate(constants, matrices, joint_weights, b, worst)
+        if message:
+            failure = f'BFGS did not converge in outer iteration {used}: {message}'
             break
+        change = np.linalg.norm(new - b) / max(np.linalg.norm(new), 1e-300)
         b = new
+        settled = change <= SETTLED
+        if settled or change > CONTRACTING or used == iterations:
+            # The fixed point can overshoot while b still moves a lot: keep the best exact
+            # run. Once it contracts, only its end point needs the exact sweeps.
+            sweeps = sweep_all(new)
+            value = exact(sweeps)
+            if value < best_value:
+                best, best_value, best_sweeps = new, value, sweeps
+        if settled:
+            break
+    if not settled and not failure:
+        failure = (f'b did not settle in {iterations} outer iterations (last relative change '
+                   f'{change:.2g} > {SETTLED:g})')
     b, sweeps = best, best_sweeps
-    shrink = 1.0
-    bound = {k: np.maximum(threshold, uncompensated[k].max_deviation) for k in joints} \
-        if threshold is not None else None
-    while bound is not None and shrink > 1e-3 and any(
-            np.any(sweeps[k].max_deviation > bound[k]) for k in joints):
-        shrink *= 0.7
-        sweeps = {k: lock_sweep(model, path, q0, basis @ (shrink * b), (k,)) for k in joints}
+    shrink, check = 1.0, None
+    if threshold is not None:
+        check = check_coefficient(model, path, q0, sweeps, threshold,
+                                  uncompensated=uncompensated)
+        if not check.ok:
+            zero_check = check_coefficient(model, path, q0, uncompensated, threshold,
+                                           uncompensated=uncompensated)
+            if zero_check.ok:
+                shrink, sweeps, check = _shrink(sweep_all, b, model, path, q0, threshold,
+                                                uncompensated)
+                if not check.ok:
+                    failure = f'no shrink of c(t) passes the checks: {check.reason}'
+            else:
+                failure = f'{check.reason}; c = 0 fails as well: {zero_check.reason}'
     return DirectFit(function=BernsteinCoefficient(weights=shrink * b, duration=path.duration),
                      iterations=used, shrink=shrink, sweeps=sweeps,
-                     uncompensated=uncompensated, objective=objective)
+                     uncompensated=uncompensated, objective=objective,
+                     success=not failure, reason=failure,
+                     converged=settled, check=check, joint_weights=joint_weights)
+
+
+def _shrink(sweep_all, b: np.ndarray, model: ArmModel, path: TaskPath, q0: np.ndarray,
+            threshold: np.ndarray, uncompensated: dict) -> tuple[float, dict, CoefficientCheck]:
+    """Largest factor s in (0, 1) with s b passing the checks, by bisection (c = 0 passes).
+
+    :return: the factor (0 if none of the halvings passes), its sweeps and its checks.
+    """
+    good, bad = 0.0, 1.0
+    good_sweeps = uncompensated
+    good_check = check_coefficient(model, path, q0, uncompensated, threshold,
+                                   uncompensated=uncompensated)
+    last_failure = None
+    for _ in range(SHRINK_HALVINGS):
+        mid = 0.5 * (good + bad)
+        sweeps = sweep_all(mid * b)
+        check = check_coefficient(model, path, q0, sweeps, threshold,
+                                  uncompensated=uncompensated)
+        if check.ok:
+            good, good_sweeps, good_check = mid, sweeps, check
+        else:
+            bad, last_failure = mid, check
+    if good == 0.0:
+        return 0.0, good_sweeps, last_failure
+    return good, good_sweeps, good_check

@@ -18,3 +18,7 @@ class ConfigError(PlannerError, ValueError):
 
 class SingularityError(PlannerError):
     """The (reduced) Jacobian lost rank, so the end-effector task cannot be followed."""
+
+
+class InfeasibleScenarioError(ConfigError):
+    """A scenario no c(t) can fix: target out of reach, or its c = 0 path over a limit."""

@@ -35,6 +35,8 @@ class SampleSet:
     :ivar has_feasible: shape (m,).
     :ivar grid: the c grid, shape (G,).  :ivar grid_jump_norm: f(c, t_f), shape (G, m), rad/s.
     :ivar grid_feasible: shape (G, m), only with ``exhaustive=True`` (else None).
+    :ivar success: at least one sampled lock time has a feasible c.
+    :ivar reason: why not, or which lock times have none, in one line (``''`` if all have).
     """
 
     times: np.ndarray
@@ -47,6 +49,8 @@ class SampleSet:
     grid: np.ndarray
     grid_jump_norm: np.ndarray
     grid_feasible: np.ndarray | None = None
+    success: bool = True
+    reason: str = ''
 
 
 def sample_lock_steps(n_steps: int, count: int) -> np.ndarray:
@@ -92,12 +96,20 @@ def sample_optimal_c(model: ArmModel, path: TaskPath, q0: np.ndarray, locked: tu
     has = best >= 0
     pick = np.where(has, best, zero)
     steps = np.arange(m)
+    times = path.times[lock_steps]
+    reason = ''
+    if not has.all():
+        where = ('any' if not has.any() else
+                 f'{int((~has).sum())} of the {m} sampled lock times (first t_f = '
+                 f'{times[np.argmin(has)]:.2f} s)')
+        reason = (f'no c in the grid [{c_grid.min():g}, {c_grid.max():g}] rad^2/(m^3 s) meets '
+                  f'the position threshold and joint limits at {where}')
     return SampleSet(
-        times=path.times[lock_steps], lock_steps=lock_steps,
+        times=times, lock_steps=lock_steps,
         c=np.where(has, c_grid[pick], 0.0), jump_norm=cand.jump_norm[pick, steps],
         jump_norm_uncompensated=cand.jump_norm[zero], feasible_interval=interval,
         has_feasible=has, grid=c_grid, grid_jump_norm=cand.jump_norm,
-        grid_feasible=grid_feasible)
+        grid_feasible=grid_feasible, success=bool(has.any()), reason=reason)
 
 
 def _search(prelock_ok: np.ndarray, jump_norm: np.ndarray, check, batch_per_round: int

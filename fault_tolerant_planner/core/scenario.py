@@ -3,6 +3,12 @@
 Loaded from YAML (see ``config/scenario_4_2.yaml``). Angles of the start configuration are given
 with their unit in the key (``start_configuration_deg`` or ``start_configuration_rad``); every
 other quantity is SI (m, s, rad).
+
+The loader rejects what no c(t) can fix, naming it (:class:`InfeasibleScenarioError`): a
+target beyond the arm's reach (the sum of its link lengths sqrt(a_i^2 + d_i^2) and the tool
+offset), a blend longer than half the duration, and a task whose lock-free run with c = 0
+already breaks eq. (12), the position threshold of eq. (26) or meets a singular Jacobian
+(which joint or axis, when and by how much).
 """
 
 from dataclasses import dataclass
@@ -15,7 +21,7 @@ import numpy as np
 from fault_tolerant_planner.core.arm_model import ArmModel, load_arm_model
 from fault_tolerant_planner.core.config_fields import (
     as_float, as_vector, load_yaml_mapping, require)
-from fault_tolerant_planner.core.errors import ConfigError
+from fault_tolerant_planner.core.errors import ConfigError, InfeasibleScenarioError
 from fault_tolerant_planner.core.kinematics import forward_kinematics
 from fault_tolerant_planner.core.path import straight_line_path, TaskPath
 
@@ -109,8 +115,12 @@ def _start_configuration(data: dict, n: int, source: str) -> np.ndarray:
 
 
 def scenario_from_dict(data: dict, *, base_dir: Path, source: str = '<scenario>',
-                       arm: ArmModel | None = None) -> Scenario:
-    """Build a :class:`Scenario` from a parsed mapping; ``arm`` overrides the ``arm`` file."""
+                       arm: ArmModel | None = None, check_task: bool = True) -> Scenario:
+    """Build a :class:`Scenario` from a parsed mapping; ``arm`` overrides the ``arm`` file.
+
+    :param check_task: reject a task no c(t) can fix (:func:`check_task_feasible`); False
+        only to study such a task.
+    """
     if arm is None:
         arm_file = require(data, 'arm', source=source)
         if not isinstance(arm_file, str):
@@ -173,7 +183,39 @@ def scenario_from_dict(data: dict, *, base_dir: Path, source: str = '<scenario>'
         scenario.path()
     except ConfigError as exc:
         raise ConfigError(exc.field, exc.problem, source=source) from None
+    if check_task:
+        check_task_feasible(scenario, source=source)
     return scenario
+
+
+def check_task_feasible(scenario: Scenario, *, source: str | None = None) -> None:
+    """Reject a task no c(t) can fix: target out of reach, c = 0 lock-free run over a limit.
+
+    :raises InfeasibleScenarioError: naming the field (``target_position`` for reach and
+        singularity, ``path`` for a limit of the c = 0 run) and what breaks, where, by how
+        much.
+    """
+    from fault_tolerant_planner.core.feasibility import check_run
+    from fault_tolerant_planner.core.trajectory import simulate
+    arm = scenario.arm
+    reach = float(np.sum(np.hypot(arm.a, arm.d)) + np.linalg.norm(arm.tool))
+    distance = float(np.linalg.norm(scenario.target_position))
+    if distance > reach:
+        raise InfeasibleScenarioError(
+            'target_position', f"{distance:.4g} m from the base, beyond the arm's reach of "
+            f'{reach:.4g} m', source=source)
+    path = scenario.path()
+    run = simulate(arm, path, scenario.start_configuration, 0.0)
+    check = check_run(arm, path, run.qd, run.deviation, scenario.position_threshold)
+    if not check.ok:
+        worst = check.violations[0]
+        if worst.check == 'singular':
+            raise InfeasibleScenarioError(
+                'target_position', f'the straight line to it is singular for the arm with '
+                f'c = 0 ({worst.message})', source=source)
+        raise InfeasibleScenarioError(
+            'path', f'with c = 0 the task already breaks a limit, no c(t) can be trusted to '
+            f'fix it: {check.summary}', source=source)
 
 
 def _positive_int(value: object, field: str, source: str) -> int:
@@ -182,8 +224,12 @@ def _positive_int(value: object, field: str, source: str) -> int:
     return value
 
 
-def load_scenario(path: str | Path, *, arm: ArmModel | None = None) -> Scenario:
-    """Load a scenario YAML file; its ``arm`` path is relative to the file."""
+def load_scenario(path: str | Path, *, arm: ArmModel | None = None,
+                  check_task: bool = True) -> Scenario:
+    """Load a scenario YAML file; its ``arm`` path is relative to the file.
+
+    :param check_task: see :func:`scenario_from_dict`.
+    """
     path = Path(path)
     return scenario_from_dict(load_yaml_mapping(path), base_dir=path.parent, source=str(path),
-                              arm=arm)
+                              arm=arm, check_task=check_task)

@@ -24,6 +24,15 @@ class SweepResult:
     :ivar max_deviation: max |p_e - x_d| per axis over the task, per lock time, shape (N, 3), m.
     :ivar healthy_max_step: max_s ||qd_{s+1} - qd_s|| of the lock-free run, rad/s (eq. 27).
     :ivar dt: control interval, s.
+    :ivar c: the coefficient used at each step, shape (N + 1,), rad^2/(m^3 s).
+    :ivar healthy_qd: qd_s of the lock-free run, s = 0..N + 1 (qd_{N+1} the hold, zero),
+        shape (N + 2, n), rad/s.
+    :ivar healthy_deviation: p_e - x_d of the lock-free run, shape (N + 1, 3), m.
+    :ivar max_speed: per lock time, max |qd| per joint over the lock command and the commands
+        after it, shape (N, n), rad/s.
+    :ivar max_step: per lock time, max |qd_{s+1} - qd_s| per joint after the lock command,
+        shape (N, n), rad/s (the step at the lock itself is ``jump``).
+    :ivar singular: per lock time, the reduced Jacobian became singular, shape (N,).
     """
 
     times: np.ndarray
@@ -32,6 +41,12 @@ class SweepResult:
     max_deviation: np.ndarray
     healthy_max_step: float
     dt: float
+    c: np.ndarray
+    healthy_qd: np.ndarray
+    healthy_deviation: np.ndarray
+    max_speed: np.ndarray
+    max_step: np.ndarray
+    singular: np.ndarray
 
     @property
     def average_jump(self) -> float:
@@ -59,4 +74,6 @@ def lock_sweep(model: ArmModel, path: TaskPath, q0: np.ndarray, c_of_t: np.ndarr
                        jump_norm=np.linalg.norm(jump, axis=1),
                        max_deviation=np.maximum(prefix, cont.max_deviation),
                        healthy_max_step=float(np.linalg.norm(np.diff(qd, axis=0), axis=1).max()),
-                       dt=path.dt)
+                       dt=path.dt, c=table[0], healthy_qd=qd, healthy_deviation=run.deviation[0],
+                       max_speed=cont.max_speed, max_step=cont.max_step,
+                       singular=cont.singular)

@@ -9,21 +9,20 @@ rad/s, m; c in rad^2/(m^3 s).
 
 import argparse
 import csv
-from dataclasses import replace
 import json
 from pathlib import Path
 import sys
 
-import numpy as np
-
-from fault_tolerant_planner.core.coefficient_file import (
-    coefficient_file_data, load_coefficient_file, write_coefficient_file)
-from fault_tolerant_planner.core.errors import PlannerError
-from fault_tolerant_planner.core.scenario import load_scenario
-from fault_tolerant_planner.core.trajectory import simulate
+from fault_tolerant_planner.core.errors import InfeasibleScenarioError, PlannerError
 from fault_tolerant_planner.paths import config_file
 
-EXIT_USAGE = 2
+# numpy, scipy and the core are imported in the commands that need them, so that
+# ``ftplanner --help`` and the parser stay light.
+
+EXIT_USAGE = 2            # bad arguments, unreadable or malformed files
+EXIT_INFEASIBLE = 3       # no c(t) passes the checks, or the scenario's c = 0 path fails them
+EXIT_NO_GAIN = 4          # the c(t) passes the checks but does not beat c = 0
+EXIT_NOT_CONVERGED = 5    # the direct method did not converge
 
 
 class _Parser(argparse.ArgumentParser):
@@ -44,74 +43,45 @@ def _progress_bar(stage: str, fraction: float) -> None:
     sys.stderr.flush()
 
 
+def _load_scenario(name: str):
+    from fault_tolerant_planner.core.scenario import load_scenario
+    return load_scenario(config_file(name))
+
+
 def run_precompute(args: argparse.Namespace) -> int:
-    """Make c_k(t) (paper: samples then fit; direct: optimised); write the c_k(t) file."""
-    from fault_tolerant_planner.core.coefficient_file import ANY_JOINT, direct_file_data
-    from fault_tolerant_planner.tools.pipeline import direct_lock, recoverable_joints
-    scenario = load_scenario(config_file(args.scenario))
-    joint = args.joint or scenario.lock_joint
-    if joint == ANY_JOINT and args.method == 'paper':
-        raise PlannerError('--joint any needs --method direct (the paper fits one joint)')
-    if joint != ANY_JOINT:
-        scenario = replace(scenario, lock_joint=scenario.arm.joint_names[
-            scenario.arm.joint_index(joint)])
-    if args.method == 'direct':
-        names = scenario.arm.joint_names
-        if joint == ANY_JOINT:
-            joints, left_out = recoverable_joints(scenario)
-        else:
-            joints, left_out = [scenario.lock_index], []
-        weights = _weights(args.weights, [names[k] for k in joints])
-        fit = direct_lock(scenario, joints, weights=weights, degree=args.degree,
-                          objective=args.objective)
-        verification = {names[k]: _verification(fit.uncompensated[k], fit.sweeps[k])
-                        for k in joints}
-        data = direct_file_data(scenario, fit, locked_joint=joint,
-                                joints=[names[k] for k in joints], verification=verification)
-        if left_out:
-            data['joints_left_out'] = [names[k] for k in left_out]
-        summary = ', '.join(f'{name} {v["reduction"]:.1%}' for name, v in verification.items())
-    else:
-        from fault_tolerant_planner.tools.pipeline import unknown_lock
-        unknown = unknown_lock(scenario, progress=_progress_bar if not args.quiet else
-                               (lambda stage, fraction: None))
-        verification = _verification(unknown.sweep_before, unknown.sweep_after)
-        data = coefficient_file_data(scenario, unknown.samples, unknown.fit,
-                                     verification=verification)
-        summary = (f'order {unknown.fit.order}, segments '
-                   f'{unknown.fit.function.segments[0]:.2f}-'
-                   f'{unknown.fit.function.segments[1]:.2f} s, average jump '
-                   f'{verification["avg_jump_before"]:.4e} -> '
-                   f'{verification["avg_jump_after"]:.4e} rad/s '
-                   f'({verification["reduction"]:.1%} less)')
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    write_coefficient_file(args.out, data)
-    print(f'c_k(t) ({args.method}) for {joint} written to {args.out}: {summary}')
-    return 0
+    """Make c_k(t) with :func:`pipeline.precompute`; print one line; exit code by outcome."""
+    from fault_tolerant_planner.tools.pipeline import precompute, Status
+    result = precompute(_load_scenario(args.scenario), joint=args.joint, method=args.method,
+                        degree=args.degree, objective=args.objective,
+                        weights=_weights(args.weights), out=args.out,
+                        allow_no_gain=args.allow_no_gain,
+                        progress=(lambda stage, fraction: None) if args.quiet
+                        else _progress_bar)
+    joint = result.joint
+    if result.written is not None:
+        marked = ' (no gain: written for study only)' if result.status is Status.NO_GAIN else ''
+        print(f'c_k(t) ({result.method}) for {joint} written to {result.written}{marked}: '
+              f'{result.summary}')
+    if result.status is Status.OK:
+        return 0
+    print(f'ftplanner precompute: {result.status.value}: {result.reason}'
+          + ('' if result.written else '; nothing written'), file=sys.stderr)
+    return {Status.INFEASIBLE: EXIT_INFEASIBLE, Status.NO_GAIN: EXIT_NO_GAIN,
+            Status.NOT_CONVERGED: EXIT_NOT_CONVERGED}[result.status]
 
 
-def _verification(before, after) -> dict:
-    """Average and max jump of two sweeps (c = 0 and with c(t)), rad/s."""
-    return {'avg_jump_before': before.average_jump, 'avg_jump_after': after.average_jump,
-            'reduction': 1.0 - after.average_jump / before.average_jump,
-            'max_jump_after': float(after.jump_norm.max()),
-            'healthy_max_step_change': after.healthy_max_step}
-
-
-def _weights(text: str | None, names: list[str]):
-    """``joint_1=2,joint_2=1`` as weights in the order of ``names`` (None: default)."""
+def _weights(text: str | None) -> dict[str, float] | None:
+    """``joint_1=2,joint_2=1`` as {name: weight} (None: the default weights)."""
     if not text:
         return None
     given = {}
     for item in text.split(','):
         name, _, value = item.partition('=')
-        if name.strip() not in names:
-            raise PlannerError(f'--weights: {name.strip()!r} is not one of {names}')
         try:
             given[name.strip()] = float(value)
         except ValueError:
             raise PlannerError(f'--weights: {item!r} is not name=number') from None
-    return np.array([given.get(name, 0.0) for name in names])
+    return given
 
 
 def run_reproduce(args: argparse.Namespace) -> int:
@@ -132,14 +102,19 @@ def run_reproduce(args: argparse.Namespace) -> int:
 def run_report(args: argparse.Namespace) -> int:
     """Beyond the paper: direct c(t), every joint, detection delay, feedback."""
     from fault_tolerant_planner.tools.report import beyond_the_paper, format_report
-    figures = beyond_the_paper(load_scenario(config_file(args.scenario)))
+    figures = beyond_the_paper(_load_scenario(args.scenario))
     print(json.dumps(figures, indent=2) if args.json else format_report(figures))
     return 0
 
 
 def run_simulate(args: argparse.Namespace) -> int:
-    """One run exported as CSV."""
-    scenario = load_scenario(config_file(args.scenario))
+    """One run exported as CSV; its checks beside it (``<csv>.checks.json``) and on stderr."""
+    import numpy as np
+
+    from fault_tolerant_planner.core.coefficient_file import load_coefficient_file
+    from fault_tolerant_planner.core.feasibility import check_run
+    from fault_tolerant_planner.core.trajectory import simulate
+    scenario = _load_scenario(args.scenario)
     path = scenario.path()
     if args.ck is not None:
         joint = args.lock or scenario.lock_joint
@@ -155,6 +130,7 @@ def run_simulate(args: argparse.Namespace) -> int:
         lock_step = int(round(args.at / path.dt))
         if not 0 <= lock_step <= path.n_steps:
             raise PlannerError(f'--at {args.at} s is outside the task 0..{path.duration} s')
+    switch_step = lock_step
     if args.feedback_gain or args.switch_delay:
         from fault_tolerant_planner.core.delayed_lock import simulate_loop
         if args.switch_delay and lock_step is None:
@@ -163,15 +139,32 @@ def run_simulate(args: argparse.Namespace) -> int:
         run = simulate_loop(scenario.arm, path, scenario.start_configuration, c_table,
                             locked=locked, lock_step=lock_step,
                             delay_steps=args.switch_delay, gain=args.feedback_gain)
+        switch_step = run.switch_step
     else:
         run = simulate(scenario.arm, path, scenario.start_configuration, c, locked=locked,
                        lock_step=lock_step)
+    label = ('lock-free run' if lock_step is None else
+             f'{args.lock} locked at t_f = {lock_step * path.dt:.2f} s')
+    check = check_run(scenario.arm, path, run.qd, run.deviation, scenario.position_threshold,
+                      lock_step=switch_step, run=label)
     write_trajectory_csv(args.csv, run)
+    checks_file = Path(args.csv).with_suffix('.checks.json')
+    checks_file.write_text(json.dumps(_checks_json(check), indent=2) + '\n', encoding='utf-8')
     summary = f'wrote {len(run.times)} rows to {args.csv}'
     if lock_step is not None:
         summary += f'; jump at the lock {np.linalg.norm(run.jump):.4e} rad/s'
-    print(summary + f'; max deviation {run.max_deviation.max() * 1e3:.2f} mm')
+    print(summary + f'; max deviation {np.abs(run.deviation).max() * 1e3:.2f} mm')
+    for violation in check.violations:
+        print(f'ftplanner simulate: warning: {violation.message}', file=sys.stderr)
     return 0
+
+
+def _checks_json(check) -> dict:
+    """Return the checks of a simulated run as the JSON side file holds them."""
+    return {'within_limits_and_threshold': check.ok,
+            'violations': [{'check': v.check, 'run': v.run, 'subject': v.subject,
+                            'time_s': v.time, 'value': v.value, 'limit': v.limit,
+                            'unit': v.unit, 'message': v.message} for v in check.violations]}
 
 
 def write_trajectory_csv(path: str | Path, run) -> None:
@@ -225,6 +218,9 @@ def build_parser() -> argparse.ArgumentParser:
     pre.add_argument('--weights', help='joint weights for --joint any, e.g. joint_1=1,'
                      "joint_2=2 (default: 1 / each joint's uncompensated mean jump)")
     pre.add_argument('--out', required=True, help='c_k(t) YAML file to write')
+    pre.add_argument('--allow-no-gain', action='store_true',
+                     help='write a c(t) that passes the checks but does not beat c = 0, '
+                     'marked no_gain in the file (for study; exit code 4 all the same)')
     pre.add_argument('--quiet', action='store_true', help='no progress bar')
     pre.set_defaults(run=run_precompute)
     rep = sub.add_parser('reproduce', help="the paper's Sections 4.2-4.4")
@@ -277,6 +273,9 @@ def main(argv: list[str] | None = None) -> int:
         return int(exc.code or 0)
     try:
         return args.run(args)
+    except InfeasibleScenarioError as exc:
+        print(f'ftplanner {args.command}: infeasible: {exc}', file=sys.stderr)
+        return EXIT_INFEASIBLE
     except (PlannerError, OSError, ValueError, RuntimeError) as exc:
         print(f'ftplanner {args.command}: error: {exc}', file=sys.stderr)
         return EXIT_USAGE

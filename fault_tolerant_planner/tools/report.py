@@ -3,20 +3,21 @@
 1. c(t) optimised directly for eq. (30) against the paper's sample-then-fit c_k(t): average and
    max jump over every lock time, reductions, the largest step change of qd in a lock-free run
    (the paper's cut at the segment points adds one), and the position deviation.
-2. Every joint: the joint-specific direct c_k(t), and one c(t) for a lock of an unknown joint
-   (mean relative jump over the joints whose lock the task survives), with what each joint
-   gives up against its own c_k(t).
+2. Every joint: its own c_k(t) by both methods as ``precompute`` makes and checks it (average
+   and max reduction, or why precompute writes none), and one c(t) for a lock of an unknown
+   joint (mean relative jump over the joints whose c = 0 lock passes the checks), with what
+   each joint gives up against its own c_k(t).
 3. Detection without a report: what a late switch costs in jump and deviation, per delay.
 4. Drift: max end-effector deviation with and without task-space feedback, and the jump kept.
 """
 
 import numpy as np
 
+from fault_tolerant_planner.core.coefficient_file import ANY_JOINT
 from fault_tolerant_planner.core.delayed_lock import simulate_loop
 from fault_tolerant_planner.core.feedback import DEFAULT_GAIN
 from fault_tolerant_planner.core.scenario import Scenario
-from fault_tolerant_planner.tools.pipeline import (
-    direct_lock, recoverable_joints, unknown_lock)
+from fault_tolerant_planner.tools.pipeline import direct_lock, precompute, unknown_lock
 
 DELAYS = (0, 1, 2, 3, 5)               # control intervals
 LOCK_TIMES = (2.0, 4.0, 6.0, 8.0, 10.0)  # s, for the delay and feedback figures
@@ -48,19 +49,28 @@ def beyond_the_paper(scenario: Scenario) -> dict:
         'paper': _sweep_figures(before, paper.sweep_after),
         'direct': _sweep_figures(before, direct.sweeps[k]),
     }
-    good, bad = recoverable_joints(scenario)
-    unknown = direct_lock(scenario, good)
     joints = {}
     for j in range(scenario.arm.n_joints):
-        own = direct if j == k else direct_lock(scenario, [j])
-        zero = own.uncompensated[j].average_jump
-        row = {'avg_jump_uncompensated': zero,
-               'own_reduction': 1.0 - own.sweeps[j].average_jump / zero,
-               'recoverable': j in good}
-        if j in good:
-            row['unknown_joint_reduction'] = 1.0 - unknown.sweeps[j].average_jump / zero
-            row['gives_up'] = row['own_reduction'] - row['unknown_joint_reduction']
+        row = {}
+        for method in ('paper', 'direct'):
+            made = precompute(scenario, joint=names[j], method=method)
+            entry = {'status': made.status.value, 'reason': made.reason}
+            figures = made.verification.get(names[j])
+            if figures is not None:
+                entry.update(avg_reduction=figures['reduction'],
+                             max_reduction=figures['max_reduction'])
+                row['avg_jump_uncompensated'] = figures['avg_jump_before']
+            row[method] = entry
         joints[names[j]] = row
+    shared = precompute(scenario, joint=ANY_JOINT, method='direct')
+    for name, row in joints.items():
+        row['recoverable'] = name in shared.joints
+        if name in shared.joints and 'avg_reduction' in row['direct']:
+            row['own_reduction'] = row['direct']['avg_reduction']
+            row['unknown_joint_reduction'] = shared.verification[name]['reduction']
+            row['gives_up'] = row['own_reduction'] - row['unknown_joint_reduction']
+        elif name in shared.joints_left_out:
+            row['left_out_reason'] = shared.joints_left_out[name]
     c_direct = direct.function(path.times)
     delays = []
     for d in DELAYS:
@@ -83,7 +93,8 @@ def beyond_the_paper(scenario: Scenario) -> dict:
             'locked_max_deviation_m': float(max(r.max_deviation.max() for r in locked)),
             'avg_jump': float(np.mean([np.linalg.norm(r.jump) for r in locked]))}
     return {'methods': methods, 'joints': joints,
-            'joints_left_out_of_unknown': [names[j] for j in bad],
+            'joints_left_out_of_unknown': list(shared.joints_left_out),
+            'unknown_joint': {'status': shared.status.value, 'reason': shared.reason},
             'detection_delay': delays, 'drift': drift, 'lock_times_s': list(LOCK_TIMES)}
 
 
@@ -101,17 +112,28 @@ def format_report(figures: dict) -> str:
             f'{_pct(row.get("avg_reduction")):>9} {_pct(row.get("max_reduction")):>9} '
             f'{row["healthy_max_step_change"]:12.4e}  '
             + ', '.join(f'{d * 1e3:.2f}' for d in row['max_position_deviation_m']))
-    lines += ['', '2. every joint: mean-jump reduction of its own direct c_k(t), and of one '
-              'c(t) for an unknown joint', 'joint     uncompensated   own c_k(t)   '
-              'unknown-joint c(t)   gives up']
+    lines += ['', '2. every joint, its own c_k(t) checked by precompute: mean and max jump '
+              'reduction, or why there is none', f'{"joint":<9} {"paper avg":>9} '
+              f'{"max":>7}  {"direct avg":>10} {"max":>7}  unknown-joint c(t)   gives up']
+    reasons = []
     for name, row in figures['joints'].items():
-        if row['recoverable']:
-            tail = (f'{_pct(row["unknown_joint_reduction"]):>18} '
-                    f'{_pct(row["gives_up"]):>10}')
-        else:
-            tail = '   (left out: c = 0 already exceeds the position threshold)'
-        lines.append(f'{name:<9} {row["avg_jump_uncompensated"]:13.4e} '
-                     f'{_pct(row["own_reduction"]):>12} {tail}')
+        cells = []
+        for method in ('paper', 'direct'):
+            entry = row[method]
+            if entry['status'] == 'ok':
+                cells.append(f'{_pct(entry["avg_reduction"]):>9} '
+                             f'{_pct(entry["max_reduction"]):>7}')
+            else:
+                reasons.append(f'  {name} {method}: {entry["status"]}: {entry["reason"]}')
+                cells.append(f'{entry["status"]:>17}')
+        tail = (f'{_pct(row["unknown_joint_reduction"]):>18} {_pct(row["gives_up"]):>10}'
+                if 'gives_up' in row else
+                ('   (left out)' if not row['recoverable'] else ''))
+        lines.append(f'{name:<9} {cells[0]}  {cells[1]:>18}  {tail}')
+    unknown = figures['unknown_joint']
+    lines.append(f'unknown-joint c(t): {unknown["status"]}'
+                 + (f': {unknown["reason"]}' if unknown['reason'] else ''))
+    lines += reasons
     lines += ['', '3. a lock nobody reports: the switch comes d control intervals late '
               f'(locks at {figures["lock_times_s"]} s)', 'delay (ticks, s)   avg jump at '
               'switch   max deviation (mm)']

@@ -3,6 +3,7 @@
 import numpy as np
 
 from fault_tolerant_planner.core.scenario import load_scenario
+from fault_tolerant_planner.core.trajectory import simulate
 from fault_tolerant_planner.paths import config_file
 from fault_tolerant_planner.tools.pipeline import known_lock, unknown_lock
 
@@ -41,6 +42,8 @@ def reproduce(*, scenario_4_2: str = 'scenario_4_2.yaml',
         'reduction_per_joint': _reduction(before.jump, after.jump),
         'max_position_deviation_m': after.max_deviation.tolist(),
         'max_position_deviation_before_m': before.max_deviation.tolist(),
+        'max_position_deviation_lock_free_c0_m': simulate(
+            s42.arm, s42.path(), s42.start_configuration, 0.0).max_deviation.tolist(),
     }
     s43 = load_scenario(config_file(scenario_4_3))
     unknown = unknown_lock(s43)
@@ -106,7 +109,9 @@ def format_report(figures: dict) -> str:
         + ', '.join(f'{d * 1e3:.2f}' for d in s42['max_position_deviation_m'])
         + ' mm with c_opt; '
         + ', '.join(f'{d * 1e3:.2f}' for d in s42['max_position_deviation_before_m'])
-        + ' mm with c = 0 (paper: < 4 mm)',
+        + ' mm with c = 0 and the lock; '
+        + ', '.join(f'{d * 1e3:.2f}' for d in s42['max_position_deviation_lock_free_c0_m'])
+        + ' mm with c = 0 lock-free (paper: < 4 mm)',
         '',
         f'Sections 4.3-4.4: lock of {s44["lock_joint"]} at any step',
         'c_k(t) = ' + ' + '.join(f'{a:.4e} t^{i}' for i, a in
