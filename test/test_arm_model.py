@@ -1,14 +1,12 @@
 """Arm model: YAML loading, validation, and both DH conventions against plain matrices."""
 
+from conftest import CONFIG
+from fault_tolerant_planner.core.arm_model import arm_model_from_dict, ArmModel, load_arm_model
+from fault_tolerant_planner.core.errors import ConfigError
+from fault_tolerant_planner.core.kinematics import end_effector_pose, joint_frames
 import numpy as np
 import pytest
 import yaml
-
-from fault_tolerant_planner.core.arm_model import ArmModel, arm_model_from_dict, load_arm_model
-from fault_tolerant_planner.core.errors import ConfigError
-from fault_tolerant_planner.core.kinematics import end_effector_pose, joint_frames
-
-from conftest import CONFIG
 
 
 def _rz(t):
@@ -112,3 +110,26 @@ def test_fingerprint_follows_the_kinematics(arm):
     assert arm_model_from_dict(_table()).fingerprint() == arm.fingerprint()
     with pytest.raises(ConfigError, match='unknown joint'):
         arm.joint_index('joint_8')
+
+
+def test_dh_fingerprint_is_unchanged_by_the_link_form(arm):
+    # The shipped c_k(t) files are tied to this digest of the DH table.
+    assert arm.fingerprint() == '29471daea517cd8a'
+
+
+def test_link_form_fields_are_checked(arm):
+    from fault_tolerant_planner.core.link_table import LinkTable
+    with pytest.raises(ConfigError, match='tip_rotation'):
+        ArmModel(name='x', convention='standard', joint_names=arm.joint_names, theta=arm.theta,
+                 d=arm.d, a=arm.a, alpha=arm.alpha, tip_rotation=np.diag([1.0, -1.0, -1.0]))
+    with pytest.raises(ConfigError, match='links'):
+        ArmModel(name='x', convention='urdf', joint_names=arm.joint_names)
+    with pytest.raises(ConfigError, match='links'):
+        ArmModel(name='x', convention='standard', joint_names=arm.joint_names, theta=arm.theta,
+                 d=arm.d, a=arm.a, alpha=arm.alpha, links=arm.link_table)
+    with pytest.raises(ConfigError, match='links.before'):
+        LinkTable(before=np.ones((1, 4, 4)), axes=[[0.0, 0.0, 1.0]], after=np.eye(4)[None])
+    with pytest.raises(ConfigError, match='unit'):
+        LinkTable(before=np.eye(4)[None], axes=[[0.0, 0.0, 2.0]], after=np.eye(4)[None])
+    with pytest.raises(ConfigError, match='position_limits'):
+        arm.with_limits(lower=1.0, upper=0.5)

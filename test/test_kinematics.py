@@ -1,10 +1,9 @@
 """Jacobians and their derivatives against central finite differences; reduced Jacobians."""
 
-import numpy as np
-import pytest
-
 from fault_tolerant_planner.core import kinematics as kin
 from fault_tolerant_planner.core.joint_lock import healthy_mask, pad_locked, reduced_jacobian
+import numpy as np
+import pytest
 
 STEP = 1e-6
 
@@ -71,3 +70,67 @@ def test_reduced_jacobian_and_padding(arm, configurations, locked):
 def test_locked_index_out_of_range():
     with pytest.raises(ValueError, match='out of range'):
         healthy_mask(7, [7])
+
+
+def _random_rigid(rng, count):
+    from fault_tolerant_planner.core.urdf_chain import origin_transform
+    return np.array([origin_transform(rng.uniform(-0.4, 0.4, 3), rng.uniform(-3, 3, 3))
+                     for _ in range(count)])
+
+
+def test_general_links_match_their_definition():
+    # A_i = B_i Rot(k_i, theta_i + q_i) F_i with any B, k, F: the model keeps it z-aligned,
+    # and the chain, the tip pose and the Jacobian are those of the definition.
+    from fault_tolerant_planner.core.arm_model import ArmModel
+    from fault_tolerant_planner.core.link_table import LinkTable, rotation_about
+    rng = np.random.default_rng(31)
+    n = 6
+    axes = rng.normal(size=(n, 3))
+    axes[0] = [0.0, 0.0, -1.0]
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    table = LinkTable(before=_random_rigid(rng, n), axes=axes, after=_random_rigid(rng, n))
+    theta = rng.uniform(-1, 1, n)
+    model = ArmModel(name='general', convention='urdf', joint_names=[f'j{i}' for i in range(n)],
+                     theta=theta, links=table, tool=[0.05, 0.1, -0.2])
+    assert model.link_table.z_aligned
+    for q in rng.uniform(-np.pi, np.pi, (8, n)):
+        pose = np.eye(4)
+        for i in range(n):
+            pose = pose @ table.before[i] @ rotation_about(axes[i], theta[i] + q[i]) \
+                @ table.after[i]
+        want = pose.copy()
+        want[:3, 3] = pose[:3, 3] + pose[:3, :3] @ [0.05, 0.1, -0.2]
+        np.testing.assert_allclose(kin.end_effector_pose(model, q), want, atol=1e-14)
+        numeric = _numeric(lambda x: kin.forward_kinematics(model, x), q)
+        np.testing.assert_allclose(kin.position_jacobian(model, q), numeric, atol=1e-8)
+    # Aligning an aligned model changes nothing.
+    again = ArmModel(name='again', convention='urdf', joint_names=model.joint_names,
+                     theta=theta, links=model.links, tool=model.tool,
+                     tip_rotation=model.tip_rotation)
+    np.testing.assert_array_equal(again.links.before, model.links.before)
+    np.testing.assert_array_equal(again.tool, model.tool)
+
+
+def test_dh_links_from_the_general_form_are_exact(arm, configurations):
+    # The classical entries: ct, -st ca, st sa, a ct / st, ct ca, -ct sa, a st / 0, sa, ca, d.
+    t = configurations + arm.theta
+    ct, st, ca, sa = np.cos(t), np.sin(t), np.cos(arm.alpha), np.sin(arm.alpha)
+    zero = np.zeros_like(ct)
+    rows = [[ct, -st * ca, st * sa, arm.a * ct], [st, ct * ca, -ct * sa, arm.a * st],
+            [zero, sa + zero, ca + zero, arm.d + zero], [zero, zero, zero, zero + 1]]
+    classical = np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+    np.testing.assert_array_equal(kin.link_transforms(arm, configurations), classical)
+
+
+def test_modified_dh_without_tool_gets_its_last_axis_on_the_origin_only_path(
+        arm, configurations):
+    from fault_tolerant_planner.core.arm_model import ArmModel
+    modified = ArmModel(name='m', convention='modified', joint_names=arm.joint_names,
+                        theta=arm.theta, d=arm.d, a=arm.a, alpha=[0.3, -1, 0, 0.2, 1.5, -1.5, 0.7])
+    frames = kin.frame_chain(modified, configurations, last_rotation=False,
+                             out=np.full((8, 3, 4, 24), np.nan))
+    axes, origins, end = kin.chain_axes(modified, frames)
+    full = kin.joint_frames(modified, configurations)
+    np.testing.assert_allclose(np.moveaxis(axes, -1, 0), full.axes, atol=1e-15)
+    np.testing.assert_allclose(np.moveaxis(origins, -1, 0), full.origins, atol=1e-15)
+    np.testing.assert_allclose(end.T, full.end_effector, atol=1e-15)

@@ -1,11 +1,15 @@
-"""Forward kinematics, geometric Jacobians and their derivatives, batched over configurations.
+"""
+Forward kinematics, geometric Jacobians and their derivatives, batched over configurations.
 
 Every function takes joint angles ``q`` of shape (..., n) in rad, where ``...`` is any batch
 shape, and works on the whole batch at once.
 
-For revolute joint i with unit axis z_i through the point o_i (both in the base frame; z_{i-1},
-o_{i-1} of frame i-1 in the standard DH convention, z_i, o_i of frame i in the modified one) and
-the end-effector point p_e, the geometric Jacobian columns are
+The link transforms A_i(q_i) of DH tables and URDF chains alike come from the model's link form
+(:mod:`link_table`) as A_i = C_i cos(theta_i + q_i) + S_i sin(theta_i + q_i) + K_i. For revolute
+joint i with unit axis z_i through the point o_i (both in the base frame; z_{i-1}, o_{i-1} of
+frame i-1 in the standard DH convention, z_i, o_i of frame i in the modified one and in the
+z-aligned form of every other chain) and the end-effector point p_e, the geometric Jacobian
+columns are
 
     j_P,i = z_i x (p_e - o_i)     (position, m/rad),     j_O,i = z_i     (orientation, 1).
 
@@ -23,20 +27,22 @@ import math
 import threading
 import weakref
 
-import numpy as np
-
 from fault_tolerant_planner.core.arm_model import ArmModel
+from fault_tolerant_planner.core.link_table import link_basis, LinkTable
 from fault_tolerant_planner.core.vector3 import cross
+import numpy as np
 
 
 @dataclass(frozen=True)
 class JointFrames:
-    """Joint axes and points of a batch of configurations, in the base frame.
+    """
+    Joint axes and points of a batch of configurations, in the base frame.
 
     :ivar axes: unit joint axes z_i, shape (..., n, 3).
     :ivar origins: a point o_i on each joint axis, shape (..., n, 3), m.
     :ivar end_effector: end-effector point p_e, shape (..., 3), m.
-    :ivar rotation: orientation of the last frame, shape (..., 3, 3).
+    :ivar rotation: orientation of the end-effector, the last frame's turned by the model's
+        ``tip_rotation``, shape (..., 3, 3).
     """
 
     axes: np.ndarray
@@ -47,23 +53,28 @@ class JointFrames:
 
 @dataclass(frozen=True)
 class ChainConstants:
-    """Per-model constants of the frame chain, computed once per model.
+    """
+    Per-model constants of the frame chain, computed once per model.
 
-    Every entry of a link transform A_i is c_i k_c + s_i k_s + k_1 with c_i, s_i the cosine
-    and sine of theta_i + q_i and at most one of the three coefficients non-zero, so the
-    products below are exactly the entries of :func:`link_transforms`.
+    Every link transform is A_i = C_i c_i + S_i s_i + K_i with c_i, s_i the cosine and sine of
+    theta_i + q_i and three constant matrices (:func:`link_table.link_basis`). For DH rows
+    every entry has at most one of the three coefficients non-zero, so the products below are
+    exactly the entries of :func:`link_transforms`.
 
     :ivar theta: joint angle offsets, shape (n,), rad.
-    :ivar basis: coefficients (k_c, k_s, k_1) of A_i[r, col] at [i, 4 r + col], shape
-        (n, 16, 3) (m for the translation column).
-    :ivar standard: standard (True) or modified (False) DH.
+    :ivar basis: coefficients (C, S, K) of A_i[r, col] at [i, 4 r + col], shape (n, 16, 3)
+        (m for the translation column).
+    :ivar standard: joint i turns about z_{i-1} through o_{i-1} (standard DH; True), or about
+        z_i through o_i (modified DH and z-aligned chains; False).
     :ivar tool: end-effector point in the last frame (m), or None when it is the origin.
+    :ivar tip_rotation: end-effector orientation in the last frame, or None when identity.
     """
 
     theta: np.ndarray
     basis: np.ndarray
     standard: bool
     tool: tuple | None
+    tip_rotation: np.ndarray | None = None
 
 
 _CONSTANTS: dict = {}
@@ -71,7 +82,8 @@ _WORKSPACE = threading.local()
 
 
 def workspace(name: str, shape: tuple[int, ...]) -> np.ndarray:
-    """Return a scratch array of ``shape``, reused by later calls with the same ``name``.
+    """
+    Return a scratch array of ``shape``, reused by later calls with the same ``name``.
 
     Reusing memory avoids the page faults that fresh large arrays cost on every call. The
     contents are undefined, and the array is overwritten by the next call in the same thread:
@@ -90,22 +102,9 @@ def workspace(name: str, shape: tuple[int, ...]) -> np.ndarray:
 _WORKSPACE_LIMIT = 1 << 20
 
 
-def _link_entries(model: ArmModel, ct, st) -> list:
-    """Entries of A_i as a row-major 4 x 4 nested list from cos/sin of the joint angles."""
-    ca, sa = np.cos(model.alpha), np.sin(model.alpha)
-    a, d = model.a, model.d
-    zero, one = np.zeros_like(ct), np.ones_like(ct)
-    if model.convention == 'standard':
-        rows = [[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st],
-                [zero, sa + zero, ca + zero, d + zero]]
-    else:
-        rows = [[ct, -st, zero, a + zero], [st * ca, ct * ca, -sa + zero, -sa * d + zero],
-                [st * sa, ct * sa, ca + zero, ca * d + zero]]
-    return rows + [[zero, zero, zero, one]]
-
-
 def chain_constants(model: ArmModel) -> ChainConstants:
-    """Return the :class:`ChainConstants` of ``model``, cached while the model lives.
+    """
+    Return the :class:`ChainConstants` of ``model``, cached while the model lives.
 
     Models are treated as immutable: their arrays must not be changed in place.
     """
@@ -114,15 +113,16 @@ def chain_constants(model: ArmModel) -> ChainConstants:
     if entry is not None and entry[0]() is model:
         return entry[1]
     n = model.n_joints
-    zeros, ones = np.zeros(n), np.ones(n)
-    at = [np.array(_link_entries(model, c, s), dtype=float) for c, s in
-          ((zeros, zeros), (ones, zeros), (zeros, ones))]           # each (4, 4, n)
-    constant = at[0]
-    basis = np.stack([at[1] - constant, at[2] - constant, constant], axis=-1)  # (4, 4, n, 3)
-    basis = np.ascontiguousarray(np.moveaxis(basis, 2, 0).reshape(n, 16, 3))
+    table = model.link_table
+    standard = model.convention == 'standard'
+    if not _axis_layout_holds(table, standard):
+        raise ValueError(f'{model.name}: links are neither standard DH nor z-aligned')
+    basis = np.ascontiguousarray(link_basis(table).reshape(n, 16, 3))
     tool = tuple(model.tool.tolist()) if np.any(model.tool != 0.0) else None
-    constants = ChainConstants(theta=model.theta.copy(), basis=basis,
-                               standard=model.convention == 'standard', tool=tool)
+    rotation = (None if np.array_equal(model.tip_rotation, np.eye(3))
+                else model.tip_rotation.copy())
+    constants = ChainConstants(theta=model.theta.copy(), basis=basis, standard=standard,
+                               tool=tool, tip_rotation=rotation)
 
     def forget(ref, key=key):
         if _CONSTANTS.get(key, (None,))[0] is ref:
@@ -132,28 +132,49 @@ def chain_constants(model: ArmModel) -> ChainConstants:
     return constants
 
 
-def link_transforms(model: ArmModel, q: np.ndarray) -> np.ndarray:
-    """Homogeneous link transforms A_i(q_i) of every joint, shape (..., n, 4, 4) (m).
-
-    Standard DH: A_i = Rz(theta_i + q_i) Tz(d_i) Tx(a_i) Rx(alpha_i);
-    modified DH: A_i = Rx(alpha_i) Tx(a_i) Rz(theta_i + q_i) Tz(d_i) with the row's a, alpha
-    being a_{i-1}, alpha_{i-1}.
+def _axis_layout_holds(table: LinkTable, standard: bool) -> bool:
     """
-    theta = np.asarray(q, dtype=float) + model.theta
-    rows = _link_entries(model, np.cos(theta), np.sin(theta))
-    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+    Check that every joint turns about z of a frame of the chain, through its origin.
+
+    Standard: k_i = z, B_i = I (frame i-1). Otherwise: k_i = z and F_i a shift along z
+    (frame i; modified DH rows and z-aligned links).
+    """
+    if not np.all(table.axes == [0.0, 0.0, 1.0]):
+        return False
+    if standard:
+        return bool(np.all(table.before == np.eye(4)))
+    slide = table.after.copy()
+    slide[:, 2, 3] = 0.0
+    return bool(np.all(slide == np.eye(4)))
+
+
+def link_transforms(model: ArmModel, q: np.ndarray) -> np.ndarray:
+    """
+    Homogeneous link transforms A_i(q_i) of every joint, shape (..., n, 4, 4) (m).
+
+    A_i = B_i Rot(k_i, theta_i + q_i) F_i (:mod:`link_table`). Standard DH:
+    A_i = Rz(theta_i + q_i) Tz(d_i) Tx(a_i) Rx(alpha_i); modified DH:
+    A_i = Rx(alpha_i) Tx(a_i) Rz(theta_i + q_i) Tz(d_i) with the row's a, alpha being
+    a_{i-1}, alpha_{i-1}; URDF chains: A_i = B_i Rz(q_i) in their z-aligned form.
+    """
+    constants = chain_constants(model)
+    theta = np.asarray(q, dtype=float) + constants.theta
+    trig = np.stack([np.cos(theta), np.sin(theta), np.ones_like(theta)], axis=-1)
+    links = np.einsum('nek,...nk->...ne', constants.basis, trig)
+    return links.reshape(links.shape[:-1] + (4, 4))
 
 
 def frame_chain(model: ArmModel, q: np.ndarray, *, last_rotation: bool = True,
                 out: np.ndarray | None = None) -> np.ndarray:
-    """Frames T_0..T_n of B configurations with the batch last, shape (n + 1, 3, 4, B).
+    """
+    Frames T_0..T_n of B configurations with the batch last, shape (n + 1, 3, 4, B).
 
     ``T[i, :, :3, b]`` is the rotation and ``T[i, :, 3, b]`` the origin (m) of frame i of
     configuration b; T_0 is the base frame.
 
     :param q: joint angles, shape (B, n), rad.
     :param last_rotation: compute the rotation of frame n too; without it, and if the model
-        has no tool offset, only the origin of frame n is computed.
+        has no tool offset and is standard DH, only the origin of frame n is computed.
     :param out: array of shape (n + 1, 3, 4, B) to write the frames to (default: a new one).
     """
     constants = chain_constants(model)
@@ -163,14 +184,15 @@ def frame_chain(model: ArmModel, q: np.ndarray, *, last_rotation: bool = True,
     np.cos(theta, out=trig[:, 0])
     np.sin(theta, out=trig[:, 1])
     trig[:, 2] = 1.0
-    # Each entry has one non-zero term, so this product is exact whatever the summation.
+    # For DH rows each entry has one non-zero term, so this product is exact.
     links = np.matmul(constants.basis, trig, out=workspace('links', (n, 16, batch)))
     links = links.reshape(n, 4, 4, batch)
     frames = np.empty((n + 1, 3, 4, batch)) if out is None else out
     frames[0] = 0.0
     frames[0, 0, 0] = frames[0, 1, 1] = frames[0, 2, 2] = 1.0
     frames[1] = links[0, :3]
-    origin_only = not last_rotation and constants.tool is None
+    # Joints about z_i of frame i need the rotation of frame n for the last axis.
+    origin_only = not last_rotation and constants.tool is None and constants.standard
     for i in range(1, n):
         if i == n - 1 and origin_only:
             np.einsum('rkb,kb->rb', frames[i], links[i, :, 3], out=frames[i + 1, :, 3])
@@ -189,7 +211,8 @@ def _end_effector(constants: ChainConstants, last: np.ndarray) -> np.ndarray:
 
 def chain_axes(model: ArmModel, frames: np.ndarray
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Return joint axes, joint origins and end-effector point from :func:`frame_chain`.
+    """
+    Return joint axes, joint origins and end-effector point from :func:`frame_chain`.
 
     :return: z_i and o_i, shape (n, 3, B) each, and p_e, shape (3, B) (m).
     """
@@ -199,7 +222,7 @@ def chain_axes(model: ArmModel, frames: np.ndarray
 
 
 def joint_frames(model: ArmModel, q: np.ndarray) -> JointFrames:
-    """Compose the DH transforms of ``model`` at joint angles ``q`` (shape (..., n), rad)."""
+    """Compose the link transforms of ``model`` at joint angles ``q`` (shape (..., n), rad)."""
     q = np.asarray(q, dtype=float)
     shape, n = q.shape[:-1], q.shape[-1]
     frames = frame_chain(model, q.reshape(-1, n))
@@ -208,9 +231,14 @@ def joint_frames(model: ArmModel, q: np.ndarray) -> JointFrames:
     def batch_first(values, tail):
         return np.ascontiguousarray(np.moveaxis(values, -1, 0)).reshape(shape + tail)
 
+    rotation = _tip_rotation(chain_constants(model), batch_first(frames[-1, :, :3], (3, 3)))
     return JointFrames(axes=batch_first(axes, (n, 3)), origins=batch_first(origins, (n, 3)),
-                       end_effector=batch_first(end, (3,)),
-                       rotation=batch_first(frames[-1, :, :3], (3, 3)))
+                       end_effector=batch_first(end, (3,)), rotation=rotation)
+
+
+def _tip_rotation(constants: ChainConstants, last: np.ndarray) -> np.ndarray:
+    """End-effector orientation R_n tip_rotation from the last frame's R_n, (..., 3, 3)."""
+    return last if constants.tip_rotation is None else last @ constants.tip_rotation
 
 
 def forward_kinematics(model: ArmModel, q: np.ndarray) -> np.ndarray:
@@ -251,7 +279,8 @@ def geometric_jacobian(model: ArmModel, q: np.ndarray) -> np.ndarray:
 
 
 def position_jacobian_derivative(frames: JointFrames, jacobian: np.ndarray) -> np.ndarray:
-    """Derivatives H[..., :, l, i] = d j_P,l / d q_i of the position Jacobian.
+    """
+    Return the derivatives H[..., :, l, i] = d j_P,l / d q_i of the position Jacobian.
 
     :param frames: joint frames of the configurations.
     :param jacobian: position Jacobian of the same configurations, shape (..., 3, n), m/rad.
@@ -269,7 +298,7 @@ def position_jacobian_derivative(frames: JointFrames, jacobian: np.ndarray) -> n
 
 
 def orientation_jacobian_derivative(frames: JointFrames) -> np.ndarray:
-    """Derivatives d j_O,l / d q_i = z_i x z_l for i < l, else 0; shape (..., 3, n, n), 1/rad."""
+    """Return d j_O,l / d q_i = z_i x z_l for i < l, else 0; shape (..., 3, n, n), 1/rad."""
     axes = frames.axes
     n = axes.shape[-2]
     products = cross(axes[..., None, :, :], axes[..., :, None, :])   # [l, i] = z_i x z_l

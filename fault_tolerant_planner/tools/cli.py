@@ -261,6 +261,8 @@ def build_parser() -> argparse.ArgumentParser:
     demo.set_defaults(run=run_demo)
     from fault_tolerant_planner.tools.review import add_parser as add_review_parser
     add_review_parser(sub)
+    from fault_tolerant_planner.tools.arm_command import add_parser as add_arm_parser
+    add_arm_parser(sub)
     return parser
 
 
