@@ -42,15 +42,40 @@ def raw_commanded_jump(bag) -> tuple[int, np.ndarray]:
     return switch, velocity[switch] - velocity[switch - 1]
 
 
-def simulated_jump(folder, switch_tick: int, c0: bool, tmp_path, summary) -> np.ndarray:
-    """``ftplanner simulate`` of the same lock: qd_{f+1} - qd_f at the switch from its CSV.
+def _ns(time) -> int:
+    return time.sec * 1_000_000_000 + time.nanosec
 
-    The lock is at the demo's lock tick, the switch when the planner made it, with the
-    planner's feedback gain (rad/s).
+
+def task_time_origin_ns(bag) -> int:
+    """Stamp of task time 0: the median of stamp - time_ref of planner/task_time."""
+    return int(np.median([_ns(m.header.stamp) - _ns(m.time_ref)
+                          for _, m in decoded(bag, '/planner/task_time')]))
+
+
+def raw_task_time(bag, index: int) -> tuple[int, float]:
+    """
+    Return the planner's tick and task time (s) of the command at ``index`` of the bag.
+
+    From planner/task_time, matched by stamp, read with mcap-ros2-support.
+    """
+    command = decoded(bag, '/joint_commands')[index][1]
+    by_stamp = {_ns(m.header.stamp): _ns(m.time_ref) for _, m in
+                decoded(bag, '/planner/task_time')}
+    t_ns = by_stamp[_ns(command.header.stamp)]
+    return round(t_ns / 50_000_000), t_ns * 1e-9
+
+
+def simulated_jump(folder, switch_tick: int, lock_time_s: float, c0: bool, tmp_path,
+                   summary) -> np.ndarray:
+    """
+    ``ftplanner simulate`` of the same lock: qd_{f+1} - qd_f at the switch from its CSV.
+
+    The lock is in the tick during which the lock message came (its task time), the switch
+    when the planner made it, with the planner's feedback gain (rad/s).
     """
     out = tmp_path / f'sim_{switch_tick}_{c0}.csv'
     extra = [] if c0 else ['--ck', str(folder / 'coefficient.yaml')]
-    lock_tick = summary['lock_tick']
+    lock_tick = int(lock_time_s // 0.05)
     assert main(['simulate', *extra, '--lock', 'joint_2', '--at', str(lock_tick * 0.05),
                  '--switch-delay', str(switch_tick - lock_tick), '--feedback-gain',
                  str(summary['feedback_gain']), '--csv', str(out)]) == 0
@@ -66,8 +91,12 @@ def test_jump_agrees_with_raw_log_planner_and_simulate(name, demo_runs, capsys, 
     jump = figures['jump']
     commanded = np.array(jump['commanded']['jump_rad_s'])
     # Independent recomputation from the raw commands, read with mcap-ros2-support.
-    switch, raw = raw_commanded_jump(folder / 'bag')
+    index, raw = raw_commanded_jump(folder / 'bag')
+    switch, task_time = raw_task_time(folder / 'bag', index)
     assert figures['lock']['switch_tick'] == switch == summary['switch_tick']
+    assert figures['lock']['switch_time_s'] == pytest.approx(task_time, abs=1e-9)
+    assert figures['source']['ticks_from'] == 'planner/task_time'
+
     np.testing.assert_allclose(commanded, raw, rtol=0, atol=1e-15)
     # The planner's own: planner/velocity_jump and the norm in its diagnostics.
     _, own = decoded(folder / 'bag', '/planner/velocity_jump')[0]
@@ -80,7 +109,8 @@ def test_jump_agrees_with_raw_log_planner_and_simulate(name, demo_runs, capsys, 
     assert dt == pytest.approx(0.05, rel=0.02)
     np.testing.assert_allclose(jump['commanded']['accel_rad_s2'], raw / dt, rtol=1e-12)
     # The step-by-step model of the same lock: the norm and the large joints within 20 %.
-    predicted = simulated_jump(folder, switch, name == 'c0', tmp_path, summary)
+    predicted = simulated_jump(folder, switch, figures['lock']['lock_message_time_s'],
+                               name == 'c0', tmp_path, summary)
     assert jump['commanded']['norm_rad_s'] == pytest.approx(np.linalg.norm(predicted),
                                                             rel=0.2)
     large = np.abs(predicted) >= 0.25 * np.linalg.norm(predicted)
@@ -96,14 +126,34 @@ def test_jump_agrees_with_raw_log_planner_and_simulate(name, demo_runs, capsys, 
     t_before, t_after = jump['measured_window_s']
     assert t_before < figures['lock']['lock_message_time_s'] < t_after
     commands = [m for _, m in decoded(folder / 'bag', '/joint_commands')]
-    sent = {by_name(m, 'velocity', JOINTS)[1] for m in commands[:switch]}
+    sent = {by_name(m, 'velocity', JOINTS)[1] for m in commands[:index]}
     assert -measured[1] in sent and measured[1] != 0.0
     states = [m for _, m in decoded(folder / 'bag', '/joint_states')]
     stamps = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in states])
-    t0 = commands[0].header.stamp.sec + commands[0].header.stamp.nanosec * 1e-9
+    t0 = task_time_origin_ns(folder / 'bag') * 1e-9
     held = [by_name(m, 'velocity', JOINTS)[1] for m, t in zip(states, stamps - t0)
             if t >= t_after]
     assert held and set(held) == {0.0}
+
+
+def test_demo_folder_and_joint_states_alone(demo_runs, capsys):
+    """``review runs/demo_X`` reads its bag/; without the commands, the states give the jump."""
+    folder, summary = demo_runs['compensated']
+    figures = review_json([str(folder)], capsys)
+    in_bag = review_json([str(folder / 'bag')], capsys)
+    for key in ('lock', 'jump', 'locks', 'deviation', 'commands', 'joint_states', 'limits'):
+        assert figures[key] == in_bag[key], key
+    assert any('read the bag folder' in n for n in figures['notes'])
+    commanded = np.array(figures['jump']['commanded']['jump_rad_s'])
+    alone = review_json([str(folder), '--commands', 'none'], capsys)
+    assert alone['source']['commands_topic'] is None and len(alone['locks']) == 1
+    assert alone['jump']['commanded'] is None
+    measured = np.array(alone['jump']['measured']['jump_rad_s'])
+    np.testing.assert_array_equal(measured, figures['jump']['measured']['jump_rad_s'])
+    norm = np.linalg.norm(commanded)
+    assert np.linalg.norm(measured) == pytest.approx(norm, rel=0.2)
+    assert np.all(np.abs(measured - commanded) <= 0.2 * norm)
+    assert summary['switch_tick'] == figures['lock']['switch_tick']
 
 
 def test_lock_latency_and_angle(demo_runs, capsys):
@@ -113,14 +163,18 @@ def test_lock_latency_and_angle(demo_runs, capsys):
     (lock_ns, lock_msg), = decoded(folder / 'bag', '/fault/joint_lock')
     locked_ns, locked = decoded(folder / 'bag', '/planner/locked_joints')[-1]
     commands = decoded(folder / 'bag', '/joint_commands')
-    switch_log_ns = commands[lock['switch_tick']][0]
+    index, _ = raw_commanded_jump(folder / 'bag')
+    switch_log_ns = commands[index][0]
     assert lock['joint'] == lock_msg.data == 'joint_2'
     assert lock['lock_angle_rad'] == {'joint_2': locked.position[0]}
     assert lock['latency_lock_to_locked_joints_s'] == pytest.approx((locked_ns - lock_ns) * 1e-9)
     assert lock['latency_lock_to_switch_s'] == pytest.approx((switch_log_ns - lock_ns) * 1e-9)
     assert 0 < lock['latency_lock_to_locked_joints_s'] < lock['latency_lock_to_switch_s'] < 0.5
-    stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for _, m in commands]
-    assert lock['switch_time_s'] == pytest.approx(stamps[lock['switch_tick']] - stamps[0])
+    tick, task_time = raw_task_time(folder / 'bag', index)
+    assert (lock['switch_tick'], lock['switch_time_s']) == (tick, pytest.approx(task_time))
+    # Times of other events count from task time 0: median of stamp - task time.
+    assert lock['lock_message_time_s'] == pytest.approx(
+        (lock_ns - task_time_origin_ns(folder / 'bag')) * 1e-9, abs=1e-6)
 
 
 def test_table_is_aligned_and_shows_the_figures(demo_runs, capsys):
@@ -207,7 +261,7 @@ def test_plots_are_written_and_non_trivial(demo_runs, tmp_path, capsys):
 
 @pytest.fixture
 def foreign(tmp_path, scenario_43):
-    """An mcap-ros2-support file of a simulated lock of joint_2 at step 120."""
+    """Write an mcap-ros2-support file of a simulated lock of joint_2 at step 120."""
     path = scenario_43.path()
     run = simulate(scenario_43.arm, path, scenario_43.start_configuration, 0.0, locked=(1,),
                    lock_step=120)
@@ -257,13 +311,28 @@ def test_limits_of_another_arm_file(foreign, tmp_path, capsys):
 
 def test_foreign_file_outside_the_namespace_has_no_lock(foreign, capsys):
     file, run = foreign
-    figures = review_json([str(file), '--joint-states', '/arm/joint_states', '--commands',
-                           'arm/joint_commands'], capsys)
+    figures = review_json([str(file), '--namespace', '/', '--joint-states',
+                           '/arm/joint_states', '--commands', 'arm/joint_commands'], capsys)
     assert figures['lock'] is None and figures['jump'] is None
     assert figures['commands']['count'] == len(run.times)
     assert figures['joint_states']['nominal_period_s'] == pytest.approx(0.01)
-    code, text, _ = review([str(file), '--joint-states', '/arm/joint_states'], capsys)
+    code, text, _ = review([str(file), '--namespace', '/', '--joint-states',
+                            '/arm/joint_states'], capsys)
     assert code == 0 and 'Lock: none' in text and 'commands none' in text
+
+
+def test_foreign_file_without_options(foreign, capsys):
+    """The only JointState topic of measurements is read, and its namespace is the log's."""
+    file, _ = foreign
+    figures = review_json([str(file)], capsys)
+    explicit = review_json([str(file), '--namespace', 'arm'], capsys)
+    assert figures['source']['joint_states_topic'] == '/arm/joint_states'
+    assert figures['source']['namespace'] == '/arm'
+    for key in ('lock', 'jump', 'deviation', 'commands', 'limits'):
+        assert figures[key] == explicit[key], key
+    code, text, _ = review([str(file)], capsys)
+    assert code == 0
+    assert ('no /joint_states in the log: joint states read from /arm/joint_states' in text)
 
 
 def test_bag_without_metadata_yaml(tmp_path, capsys):
@@ -320,15 +389,16 @@ def _bad_inputs(tmp_path, foreign_file, demo_bag):
                                    'topic /arm/cmd is not in the log'),
         'wrong type': ([str(demo_bag), '--joint-states', 'fault/joint_lock'],
                        'is std_msgs/msg/String, not sensor_msgs/msg/JointState'),
-        'default topic absent': ([str(foreign_file)], '/arm/joint_states'),
+        'default topic absent, several others': ([str(demo_bag), '--namespace', 'arm'],
+                                                 '/joint_commands, /joint_states'),
         'no such path': ([str(tmp_path / 'missing')], 'no such file or folder'),
         'folder without mcap': ([str(empty)], 'no .mcap file'),
     }
 
 
 CASES = ['not an MCAP file', 'truncated, nothing readable', 'no JointState topic',
-         'unknown topic', 'unknown commands topic', 'wrong type', 'default topic absent',
-         'no such path', 'folder without mcap']
+         'unknown topic', 'unknown commands topic', 'wrong type',
+         'default topic absent, several others', 'no such path', 'folder without mcap']
 
 
 @pytest.mark.parametrize('case', CASES)

@@ -1,7 +1,9 @@
-"""Read ROS 2 messages of chosen topics from an MCAP file or a rosbag2 folder.
+"""
+Read ROS 2 messages from an MCAP file, a rosbag2 folder or a demo's output folder.
 
 :func:`read_messages` needs a finished file; :func:`read_raw_log` reads any MCAP file up to
-where it was cut, and :func:`joint_series` turns a JointState topic into arrays.
+where it was cut; :class:`DecodedLog` wraps messages decoded elsewhere in the same interface.
+:func:`time_ns` is the one conversion of a ROS time (``sec``, ``nanosec``) to int ns.
 """
 
 from collections.abc import Callable
@@ -17,11 +19,11 @@ from mcap.records import Channel, Chunk, Message, Schema
 from mcap.stream_reader import breakup_chunk, StreamReader
 from mcap.well_known import MessageEncoding
 from mcap_ros2.decoder import DecoderFactory
-import numpy as np
 from rclpy.serialization import deserialize_message
 
 from fault_tolerant_planner.core.errors import PlannerError
-from fault_tolerant_planner.nodes.recorder_node import import_message_type
+from fault_tolerant_planner.recording.message_types import (
+    import_message_type, message_type_name)
 
 
 @dataclass(frozen=True)
@@ -33,15 +35,32 @@ class LoggedMessage:
     message: object
 
 
+DEMO_BAG_FOLDER = 'bag'   # ``ftplanner demo --out DIR`` records into DIR/bag
+
+
 def mcap_files(path: str | Path) -> list[Path]:
-    """The .mcap files of a bag folder, or the file itself."""
+    """
+    Return the .mcap files of a bag folder, or the file itself.
+
+    A folder without .mcap files of its own is read through its ``bag/`` subfolder (the
+    demo's output folder holds ``bag/`` and ``summary.json``), else through its only
+    subfolder that holds .mcap files.
+
+    :raises FileNotFoundError: no .mcap file there.
+    """
     path = Path(path)
-    if path.is_dir():
-        files = sorted(path.glob('*.mcap'))
-        if not files:
-            raise FileNotFoundError(f'{path}: no .mcap file in the folder')
+    if not path.is_dir():
+        return [path]
+    files = sorted(path.glob('*.mcap'))
+    if files:
         return files
-    return [path]
+    inner = [path / DEMO_BAG_FOLDER] if (path / DEMO_BAG_FOLDER).is_dir() else []
+    inner = inner or [d for d in sorted(path.iterdir()) if d.is_dir() and any(d.glob('*.mcap'))]
+    files = sorted(inner[0].glob('*.mcap')) if len(inner) == 1 else []
+    if not files:
+        raise FileNotFoundError(f'{path}: no .mcap file in the folder (nor in a bag/ '
+                                'subfolder)')
+    return files
 
 
 def read_messages(path: str | Path, topics: list[str] | None = None) -> list[LoggedMessage]:
@@ -66,7 +85,6 @@ def read_messages(path: str | Path, topics: list[str] | None = None) -> list[Log
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 RECORD_HEAD = struct.Struct('<BQ')
-SAME_CLOCK_S = 1.0   # header stamps within this of the log times are on the log's clock
 KNOWN_OPCODES = frozenset(int(o) for o in Opcode)
 
 
@@ -85,7 +103,8 @@ class RawMessage:
 
 @dataclass
 class RawLog:
-    """Every message of a log, undecoded, with the schemas and channels seen.
+    """
+    Every message of a log, undecoded, with the schemas and channels seen.
 
     :ivar files: the MCAP files read.
     :ivar topic_types: topic -> message type name (``pkg/msg/Type``).
@@ -104,11 +123,12 @@ class RawLog:
     _decoders: dict[str, Callable[[bytes], object]] = field(default_factory=dict, repr=False)
 
     def topics_of_type(self, type_name: str) -> list[str]:
-        """The topics whose message type is ``type_name``, sorted."""
+        """Return the topics whose message type is ``type_name``, sorted."""
         return sorted(t for t, name in self.topic_types.items() if name == type_name)
 
     def decode(self, topic: str) -> list[LoggedMessage]:
-        """Decode the messages of ``topic`` (none if the topic is absent), log-time order.
+        """
+        Decode the messages of ``topic`` (none if the topic is absent), log-time order.
 
         The installed message class is used when there is one, else a decoder built from the
         schema recorded in the file (``mcap_ros2``).
@@ -144,7 +164,8 @@ class RawLog:
 
 
 def read_raw_log(path: str | Path) -> RawLog:
-    """Read every message record of an MCAP file or rosbag2 folder, tolerating a cut file.
+    """
+    Read every message record of an MCAP file or rosbag2 folder, tolerating a cut file.
 
     Records are read one by one from the start; a file that ends inside a record, or before
     its footer, is reported as truncated and what precedes is kept. ``metadata.yaml`` is not
@@ -191,7 +212,7 @@ def _read_file(file: Path, log: RawLog) -> None:
 
 
 def _next_record(stream) -> tuple[int, bytes] | None:
-    """The next record's opcode and whole bytes (head included), None at a cut or the end."""
+    """Read the next record's opcode and whole bytes (head included); None at a cut or end."""
     head = stream.read(RECORD_HEAD.size)
     if len(head) < RECORD_HEAD.size:
         return None
@@ -203,7 +224,7 @@ def _next_record(stream) -> tuple[int, bytes] | None:
 
 
 def _parse(opcode: int, record: bytes) -> list:
-    """The records of one complete top-level record (a chunk's contents for a chunk)."""
+    """Return the records of one top-level record (a chunk's contents for a chunk)."""
     if opcode not in KNOWN_OPCODES:
         return []
     reader = StreamReader(io.BytesIO(record), skip_magic=True, emit_chunks=True)
@@ -228,67 +249,40 @@ def _keep(item, schemas: dict, channels: dict, log: RawLog) -> None:
             log.messages.append(RawMessage(channel.topic, item.log_time, item.data))
 
 
-# --- JointState topics as arrays, joints matched by name --------------------------------
-
-
-@dataclass(frozen=True)
-class JointSeries:
-    """A JointState topic as arrays, columns in the order of ``names``.
-
-    :ivar time_ns: header stamps or log times (see :func:`use_stamps`), shape (K,), int ns.
-    :ivar log_time_ns: receive times, shape (K,), int ns.
-    :ivar position: shape (K, n), rad (NaN where a message lacks the joint).
-    :ivar velocity: shape (K, n), rad/s (NaN where a message has no velocities).
-    """
-
-    topic: str
-    names: tuple[str, ...]
-    time_ns: np.ndarray
-    log_time_ns: np.ndarray
-    position: np.ndarray
-    velocity: np.ndarray
+def time_ns(time: object) -> int:
+    """Convert a ROS time (``builtin_interfaces/Time``: ``sec``, ``nanosec``) to int ns."""
+    return int(time.sec) * 1_000_000_000 + int(time.nanosec)
 
 
 def stamp_ns(msg: object) -> int:
-    """Header stamp of a message as int ns."""
-    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+    """Return the header stamp of a message as int ns."""
+    return time_ns(msg.header.stamp)
 
 
-def use_stamps(messages: list[LoggedMessage]) -> bool:
-    """Header stamps if every one is set and on the clock of the log times, else log times."""
-    stamps = np.array([stamp_ns(m.message) for m in messages])
-    logs = np.array([m.log_time_ns for m in messages])
-    return bool(np.all(stamps > 0) and np.median(np.abs(logs - stamps)) * 1e-9 < SAME_CLOCK_S)
+@dataclass
+class DecodedLog:
+    """
+    Messages already decoded (e.g. by :func:`read_messages`), with the interface of RawLog.
 
+    The topic types are read from the message classes.
+    """
 
-def joint_series(messages: list[LoggedMessage], topic: str, joints: tuple[str, ...],
-                 use_stamps: bool) -> JointSeries:
-    """Arrays of a JointState topic with the columns of ``joints``, matched by name."""
-    position = np.full((len(messages), len(joints)), np.nan)
-    velocity = np.full_like(position, np.nan)
-    for row, logged in enumerate(messages):
-        msg = logged.message
-        names = list(msg.name)
-        for col, joint in enumerate(joints):
-            if joint not in names:
-                continue
-            k = names.index(joint)
-            if len(msg.position) == len(names):
-                position[row, col] = msg.position[k]
-            if len(msg.velocity) == len(names):
-                velocity[row, col] = msg.velocity[k]
-    log_times = np.array([m.log_time_ns for m in messages], dtype=np.int64)
-    times = (np.array([stamp_ns(m.message) for m in messages], dtype=np.int64)
-             if use_stamps else log_times)
-    order = np.argsort(times, kind='stable')
-    return JointSeries(topic, joints, times[order], log_times[order], position[order],
-                       velocity[order])
+    messages: list[LoggedMessage]
+    files: list[Path] = field(default_factory=list)
+    truncated: bool = False
+    notes: list[str] = field(default_factory=list)
+    topic_types: dict[str, str] = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        """Sort by log time and read the topic types."""
+        self.messages = sorted(self.messages, key=lambda m: m.log_time_ns)
+        for m in self.messages:
+            self.topic_types.setdefault(m.topic, message_type_name(m.message))
 
-def differentiate(series: JointSeries) -> JointSeries:
-    """The series with velocities from position differences (v_0 = v_1), rad/s."""
-    dt = np.diff(series.time_ns) * 1e-9
-    rates = np.diff(series.position, axis=0) / np.where(dt > 0, dt, np.nan)[:, None]
-    velocity = np.vstack([rates[:1], rates]) if len(rates) else series.velocity
-    return JointSeries(series.topic, series.names, series.time_ns, series.log_time_ns,
-                       series.position, velocity)
+    def topics_of_type(self, type_name: str) -> list[str]:
+        """Return the topics whose message type is ``type_name``, sorted."""
+        return sorted(t for t, name in self.topic_types.items() if name == type_name)
+
+    def decode(self, topic: str) -> list[LoggedMessage]:
+        """Return the messages of ``topic`` in log-time order (none if absent)."""
+        return [m for m in self.messages if m.topic == topic]

@@ -1,30 +1,34 @@
-"""``ftplanner review``: the velocity jump at a joint lock, read back from a recorded run.
+"""
+``ftplanner review``: the velocity jump at a joint lock, read back from a recorded run.
 
 Usage::
 
-    ftplanner review BAG [--joint-states TOPIC] [--commands TOPIC] [--namespace NS]
-                         [--arm ARM_YAML] [--plots DIR] [--json] [--compare BASELINE_BAG]
+    ftplanner review LOG [--joint-states TOPIC] [--commands TOPIC|none] [--joints J1,J2,...]
+                         [--command-interface velocity|position] [--namespace NS]
+                         [--arm ARM_YAML] [--plots DIR] [--json] [--compare BASELINE_LOG]
 
-``BAG`` is a rosbag2 folder (its ``*.mcap`` files; ``metadata.yaml`` is not needed) or one
-``.mcap`` file, ours or anyone's, as long as it holds ``sensor_msgs/msg/JointState`` topics
-(``--joint-states``, default ``joint_states``; ``--commands``, default ``joint_commands``,
-optional when left at the default). Topic names may be given with or without the leading
-``/``; names without it are resolved in ``--namespace`` (also used for ``fault/joint_lock``,
-``planner/...`` and ``diagnostics``). Joints are matched by name. A file cut short (a
-killed recording) is read up to the cut and reported as truncated.
+``LOG`` is a rosbag2 folder (its ``*.mcap`` files; ``metadata.yaml`` is not needed), the
+demo's output folder (its ``bag/``) or one ``.mcap`` file, ours or anyone's, as long as it
+holds a ``sensor_msgs/msg/JointState`` topic of measurements. Which topics are read
+(``--joint-states``, default ``joint_states`` or the only other one; ``--commands``, default
+``joint_commands`` or the only Float64MultiArray or JointTrajectory topic; the namespace of
+the lock message and the planner's topics): see :mod:`.review_topics`. Topic names may be
+given with or without the leading ``/``; names without it are resolved in ``--namespace``.
+Joints are matched by name; a Float64MultiArray's values are those of ``--joints`` (default
+the arm model's joints), velocities unless ``--command-interface position``. A file cut short
+(a killed recording) is read up to the cut and reported as truncated.
 
 What is reported (s, rad, rad/s, rad/s^2, m, m/s):
 
-* Lock: the ``fault/joint_lock`` message, the planner's locked set (``planner/locked_joints``)
-  with the lock angle, and the switch: the first command logged after the earlier of the two
-  in which every locked joint is commanded zero (|qd| <= 1e-12 rad/s). Latencies from the
-  lock message to the locked set and to the switch command (log times). Times are in s from
-  the first command; header stamps are used when they are on the log's clock, log times
-  otherwise (the report says which).
+* Locks, one row each: the ``fault/joint_lock`` message, the planner's locked set
+  (``planner/locked_joints``) with the lock angle, and the switch (the rules:
+  :mod:`.review_locks`). Latencies from the lock message to the locked set and to the switch
+  command (log times). Ticks and task times come from ``planner/task_time`` when the log has
+  it, else from the first recorded command (:mod:`.task_clock`); header stamps are used when
+  they are on the log's clock, log times otherwise (the report says which).
 * Velocity jump per joint (eq. 14 on the log) and the acceleration it demands, jump / dt with
   dt the nominal (median) command period: commanded, the switch command minus the one
-  before; measured, the ``joint_states`` velocity at the end of the switch command's period
-  minus the last state before the lock (or the switch if earlier); the planner's own
+  before; measured, from the joint states alone (also without commands); the planner's own
   (``planner/velocity_jump``, the norm from ``diagnostics``). Their norms, and the
   end-effector velocity jumps J_P(q) times the joint jumps, m/s.
 * Max end-effector position deviation |actual - desired| per axis: from the planner's
@@ -59,17 +63,18 @@ prints the same figures as one JSON object (``{"run": ..., "baseline": ..., "com
   bars in grey beside this run's (lock runs only).
 
 Bad input (not an MCAP file, a truncated file with nothing readable, no JointState topic,
-an unknown topic name) gives a one-line error and exit code 2.
+several candidate topics, an unknown topic name, a Float64MultiArray whose joint order is not
+known) gives a one-line error and exit code 2.
 """
 
 import argparse
 import json
 import math
 import sys
+from typing import TYPE_CHECKING
 
-from fault_tolerant_planner.tools.review_analysis import Review, review_file, ReviewOptions
-from fault_tolerant_planner.tools.review_report import (
-    comparison_figures, format_comparison, format_review)
+if TYPE_CHECKING:  # the analysis (numpy, mcap, rclpy) is imported when a review runs
+    from fault_tolerant_planner.tools.review_analysis import Review
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -77,29 +82,52 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     parser = subparsers.add_parser(
         'review', help='velocity jump, deviation and rates of a recorded run',
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument('bag', help='rosbag2 folder or .mcap file')
+    parser.add_argument('bag', metavar='LOG',
+                        help='rosbag2 folder, demo output folder or .mcap file')
     parser.add_argument('--joint-states', metavar='TOPIC',
-                        help='measured sensor_msgs/JointState topic (default joint_states)')
+                        help='measured sensor_msgs/JointState topic (default joint_states, '
+                             'else the only other one)')
     parser.add_argument('--commands', metavar='TOPIC',
-                        help='commanded sensor_msgs/JointState topic (default joint_commands, '
-                             'optional)')
-    parser.add_argument('--namespace', default='', metavar='NS',
-                        help='namespace of relative topic names (default: none)')
+                        help='command topic: JointState, Float64MultiArray or JointTrajectory '
+                             '(default joint_commands, else the only array or trajectory '
+                             'topic; "none": read no commands)')
+    parser.add_argument('--joints', metavar='J1,J2,...', type=_joint_list,
+                        help='joint order of Float64MultiArray commands and of the report '
+                             "(default: the arm model's joints)")
+    parser.add_argument('--command-interface', default='velocity', metavar='velocity|position',
+                        help='what Float64MultiArray commands carry (default velocity)')
+    parser.add_argument('--namespace', metavar='NS',
+                        help='namespace of relative topic names (default: that of the joint '
+                             'states topic, then its parents)')
     parser.add_argument('--arm', default='ssrms_arm.yaml',
                         help='arm model YAML for kinematics and limits (name in config/ or '
                              'path)')
     parser.add_argument('--plots', metavar='DIR', help='write the PNG figures to DIR')
     parser.add_argument('--json', action='store_true', help='print one JSON object')
-    parser.add_argument('--compare', metavar='BASELINE_BAG',
+    parser.add_argument('--compare', metavar='BASELINE_LOG',
                         help='a baseline run (e.g. --c0) to set side by side')
     parser.set_defaults(run=run_review)
     return parser
 
 
+def _joint_list(text: str) -> tuple[str, ...]:
+    names = tuple(n.strip() for n in text.split(',') if n.strip())
+    if not names or len(set(names)) != len(names):
+        raise argparse.ArgumentTypeError(f'{text!r} is not a list of distinct joint names')
+    return names
+
+
 def run_review(args: argparse.Namespace) -> int:
     """Review one run, or a run against a baseline; print the report or JSON."""
+    from fault_tolerant_planner.tools.joint_series import INTERFACES
+    from fault_tolerant_planner.tools.review_analysis import (
+        review_file, ReviewError, ReviewOptions)
+    if args.command_interface not in INTERFACES:
+        raise ReviewError(f'--command-interface {args.command_interface!r} is not one of '
+                          f'{", ".join(INTERFACES)}')
     options = ReviewOptions(joint_states=args.joint_states, commands=args.commands,
-                            namespace=args.namespace, arm=args.arm)
+                            namespace=args.namespace, arm=args.arm, joints=args.joints,
+                            command_interface=args.command_interface)
     this = review_file(args.bag, options)
     baseline = review_file(args.compare, options) if args.compare else None
     if args.plots:
@@ -111,11 +139,13 @@ def run_review(args: argparse.Namespace) -> int:
     return 0
 
 
-def review_json(this: Review, baseline: Review | None = None) -> dict:
-    """The figures as one JSON-ready object (with the comparison if there is a baseline).
+def review_json(this: 'Review', baseline: 'Review | None' = None) -> dict:
+    """
+    Return the figures as one JSON-ready object (with the comparison against a baseline).
 
     Numbers that are not finite become None (null).
     """
+    from fault_tolerant_planner.tools.review_report import comparison_figures
     if baseline is None:
         return _finite(this.figures)
     return _finite({'run': this.figures, 'baseline': baseline.figures,
@@ -132,8 +162,9 @@ def _finite(tree: object) -> object:
     return tree
 
 
-def review_text(this: Review, baseline: Review | None = None) -> str:
-    """The aligned text report."""
+def review_text(this: 'Review', baseline: 'Review | None' = None) -> str:
+    """Return the aligned text report."""
+    from fault_tolerant_planner.tools.review_report import format_comparison, format_review
     if baseline is None:
         return format_review(this.figures)
     return format_comparison(this.figures, baseline.figures)

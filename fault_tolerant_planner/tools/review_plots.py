@@ -20,9 +20,18 @@ def run_label(review: Review, role: str) -> str:
     return f'{role} ({"/".join(Path(review.figures["source"]["path"]).parts[-2:])})'
 
 
+def time_label(review: Review) -> str:
+    """Return the time axis' label: task time, or from the first command or joint state."""
+    source = review.figures['source'].get('ticks_from') or 'first recorded command'
+    if source == 'planner/task_time':
+        return 't  [s] task time (planner/task_time)'
+    return f't  [s] from the {source}'
+
+
 def write_review_plots(review: Review, folder: str | Path,
                        baseline: Review | None = None) -> list[Path]:
-    """Write the review's PNG files into ``folder``; return the paths written.
+    """
+    Write the review's PNG files into ``folder``; return the paths written.
 
     The zoom around the lock and the jumps are left out without a lock, the c(t) figure when
     neither run recorded ``planner/coefficient``.
@@ -49,7 +58,8 @@ def _save(fig, path: Path) -> Path:
 
 
 def _mark_lock(ax, review: Review, color: str = 'C3', label: str | None = None) -> None:
-    """Vertical lines: lock message (dotted), locked set (dash-dot), switch (dashed).
+    """
+    Vertical lines: lock message (dotted), locked set (dash-dot), switch (dashed).
 
     :param label: legend text prefix (e.g. ``this run``); None: no legend entries.
     """
@@ -121,7 +131,7 @@ def _joint_velocities(review: Review, baseline: Review | None, path: Path,
     for ax in axes[len(joints) + 1:]:
         ax.axis('off')
     for ax in axes[max(0, len(joints) - columns):len(joints)]:
-        ax.set_xlabel('t  [s] from the first command')
+        ax.set_xlabel(time_label(review))
         ax.xaxis.set_tick_params(labelbottom=True)
     zoom = '' if window is None else ', around the lock'
     fig.suptitle(f'Joint velocities, commanded and measured{zoom} (cf. Fig. 6): '
@@ -168,7 +178,7 @@ def _deviation(review: Review, baseline: Review | None, path: Path) -> Path:
     if baseline is not None:
         _mark_lock(ax, baseline, color=BASELINE_COLOR, label='baseline')
     ax.axhline(0.0, color='0.3', lw=0.6)
-    ax.set_xlabel('t  [s] from the first command')
+    ax.set_xlabel(time_label(review))
     ax.set_ylabel('end-effector deviation actual - desired  [mm]')
     ax.set_title('End-effector position deviation (cf. Fig. 7)'
                  + ('' if drawn else ': no desired positions in the log'))
@@ -185,7 +195,7 @@ def _coefficient(review: Review, baseline: Review | None, path: Path) -> Path:
             t, c = run.series['coefficient']
             ax.plot(t, c, color=color, ls=style, lw=1.5, label=run_label(run, role))
     _mark_lock(ax, review, label='this run')
-    ax.set_xlabel('t  [s] from the first command')
+    ax.set_xlabel(time_label(review))
     ax.set_ylabel('c in use  [rad$^2$/(m$^3$ s)]')
     ax.set_title('Coefficient c_k(t) used by the planner (planner/coefficient)')
     ax.ticklabel_format(axis='y', style='sci', scilimits=(-3, 3))
@@ -219,8 +229,8 @@ def _jumps(review: Review, baseline: Review | None, path: Path) -> Path:
     for i, (run, role, key, color, hatch) in enumerate(bars):
         values = _jump_values(run, key, joints)
         where = x + (i - (len(bars) - 1) / 2) * width
-        style = dict(color=color, hatch=hatch, lw=0.5,
-                     edgecolor='white' if hatch is None else '0.2')
+        style = {'color': color, 'hatch': hatch, 'lw': 0.5,
+                 'edgecolor': 'white' if hatch is None else '0.2'}
         signed.bar(where, values, width, label=f'{run_label(run, role)}, {key}', **style)
         magnitude.bar(where, np.abs(values), width, **style)
     signed.axhline(0.0, color='0.3', lw=0.6)

@@ -20,7 +20,7 @@ def format_table(header: list[str], rows: list[list[str]], indent: str = '  ',
 
 
 def number(value: float | None, fmt: str = '.4e') -> str:
-    """A number in ``fmt``, or ``n/a``."""
+    """Format a number with ``fmt``, or ``n/a``."""
     return 'n/a' if value is None else format(value, fmt)
 
 
@@ -38,11 +38,39 @@ def _get(tree: dict | None, *keys: str):
 
 
 def format_review(figures: dict) -> str:
-    """The report of one run (see :func:`review_analysis.review_log` for the figures)."""
-    parts = [_source_lines(figures), _lock_lines(figures.get('lock')), _jump_lines(figures),
-             _deviation_lines([('', figures)]), _rate_lines([('', figures)]),
-             _limit_lines(figures.get('limits')), _note_lines(figures['notes'])]
+    """
+    Format the report of one run (see :func:`review_analysis.review_log` for the figures).
+
+    With several locks, a table with one row per lock comes first, then each lock's events
+    and jumps.
+    """
+    locks = figures.get('locks') or [{'lock': figures.get('lock'), 'jump': figures.get('jump')}]
+    parts = [_source_lines(figures)]
+    if len(locks) > 1:
+        parts.append(_locks_table(locks))
+    for number_, row in enumerate(locks, 1):
+        title = f'Lock {number_} of {len(locks)}' if len(locks) > 1 else 'Lock'
+        parts += [_lock_lines(row['lock'], title), _jump_lines(figures['joints'], row['jump'])]
+    parts += [_deviation_lines([('', figures)]), _rate_lines([('', figures)]),
+              _limit_lines(figures.get('limits')), _note_lines(figures['notes'])]
     return '\n\n'.join(p for p in parts if p)
+
+
+def _locks_table(locks: list[dict]) -> str:
+    """One row per lock: joints, event times, switch and the norms of its jumps."""
+    rows = []
+    for k, row in enumerate(locks, 1):
+        lock, jump = row['lock'], row['jump'] or {}
+        rows.append([str(k), ','.join(lock['locked_joints']),
+                     number(lock['lock_message_time_s'], '.3f'),
+                     number(lock['locked_joints_time_s'], '.3f'),
+                     'n/a' if lock['switch_tick'] is None else str(lock['switch_tick']),
+                     number(lock['switch_time_s'], '.3f'),
+                     number(_get(jump, 'commanded', 'norm_rad_s')),
+                     number(_get(jump, 'measured', 'norm_rad_s'))])
+    header = ['#', 'joints', 'message t [s]', 'locked set t [s]', 'switch tick',
+              'switch t [s]', 'commanded |jump| [rad/s]', 'measured |jump| [rad/s]']
+    return f'Locks ({len(locks)} in the log)\n' + format_table(header, rows, left=2)
 
 
 def _source_lines(figures: dict, label: str = '') -> str:
@@ -54,10 +82,17 @@ def _source_lines(figures: dict, label: str = '') -> str:
         f'{len(source["topics"])} topics; {state})',
         f'  joint states {source["joint_states_topic"]}, commands '
         f'{source["commands_topic"] or "none"}, times from {source["time_base"]}, '
-        f'arm model {source["arm"] or "none (joint names differ)"}'])
+        f'arm model {source["arm"] or "none (joint names differ)"}',
+        _clock_line(source.get('ticks_from'))])
 
 
-def _lock_lines(lock: dict | None) -> str:
+def _clock_line(ticks_from: str | None) -> str:
+    if ticks_from == 'first recorded joint state':
+        return '  times from the first recorded joint state (no commands, no ticks)'
+    return f'  ticks and task time from the {ticks_from or "first recorded command"}'
+
+
+def _lock_lines(lock: dict | None, title: str = 'Lock') -> str:
     if lock is None:
         return 'Lock: none in the log (no fault/joint_lock or planner/locked_joints message)'
     angles = ', '.join(f'{j} at {number(a, ".6f")} rad' for j, a in lock['lock_angle_rad'].items())
@@ -72,16 +107,16 @@ def _lock_lines(lock: dict | None) -> str:
     latency = (f'  latency: lock message -> locked set '
                f'{_ms(lock["latency_lock_to_locked_joints_s"])}, -> switch '
                f'{_ms(lock["latency_lock_to_switch_s"])} (log times)')
-    return 'Lock\n' + format_table(['event', 'what', 't [s]'], rows, left=2) + '\n' + latency
+    return (title + '\n' + format_table(['event', 'what', 't [s]'], rows, left=2) + '\n'
+            + latency)
 
 
-def _jump_lines(figures: dict) -> str:
-    jump = figures.get('jump')
+def _jump_lines(joints: list[str], jump: dict | None) -> str:
     if jump is None:
         return ''
     planner = jump.get('planner') or {}
     rows = []
-    for i, joint in enumerate(figures['joints']):
+    for i, joint in enumerate(joints):
         rows.append([joint] + [number(_get(jump, key, field)[i])
                                if _get(jump, key, field) else 'n/a'
                                for key in ('commanded', 'measured')
@@ -95,8 +130,11 @@ def _jump_lines(figures: dict) -> str:
     header = ['joint', 'commanded [rad/s]', 'accel [rad/s^2]', 'measured [rad/s]',
               'accel [rad/s^2]', 'planner [rad/s]']
     ee = jump.get('end_effector') or {}
-    lines = [f'Velocity jump at the switch (accel = jump / dt, dt = {jump["dt_s"] * 1e3:.2f} '
-             'ms, the nominal command period)', format_table(header, rows)]
+    period = ('the nominal command period' if jump.get('dt_source') != 'measured window'
+              else 'the measured window: no commands')
+    dt = 'n/a' if jump['dt_s'] is None else f'{jump["dt_s"] * 1e3:.2f} ms'
+    lines = [f'Velocity jump at the switch (accel = jump / dt, dt = {dt}, {period})',
+             format_table(header, rows)]
     for key in ('commanded', 'measured'):
         if ee.get(f'{key}_m_s') is not None:
             vector = ', '.join(number(v) for v in ee[f'{key}_m_s'])
@@ -163,7 +201,7 @@ def _reduction(this: float | None, baseline: float | None) -> float | None:
 
 
 def comparison_figures(this: dict, baseline: dict) -> dict:
-    """The run against a baseline: per joint |jumps| and 1 - |this| / |baseline| (Table 3)."""
+    """Compare a run with a baseline: per joint |jumps|, 1 - |this| / |baseline| (Table 3)."""
     joints = [j for j in this['joints'] if j in baseline['joints']]
     out = {'joints': joints}
     for key in ('commanded', 'measured'):
