@@ -6,27 +6,31 @@ differences of w and the invariant J (I - J^+ J) = 0. The two paths order their 
 differently, so they agree to rounding, not to the bit.
 """
 
+from pathlib import Path
 import traceback
 
 import numpy as np
 import pytest
 
 from fault_tolerant_planner.core import kinematics as kin
-from fault_tolerant_planner.core.arm_model import ArmModel
+from fault_tolerant_planner.core.arm_model import ArmModel, load_arm_model
 from fault_tolerant_planner.core.joint_lock import healthy_mask
 from fault_tolerant_planner.core.resolved_rate import (
     rate_terms, rate_terms_batch_last, rate_terms_single)
 
+CONFIG = Path(__file__).resolve().parent.parent / 'config'
 STEP = 1e-6
 """Central-difference step for dw/dq, rad."""
 
 
 def _models(arm):
+    """Yield the paper's arm, DH arms of both conventions with a tool, and a URDF chain."""
     yield arm
     for convention in ('standard', 'modified'):
         yield ArmModel(name=convention, convention=convention, joint_names=arm.joint_names,
                        theta=arm.theta, d=arm.d, a=arm.a,
                        alpha=[0.3, -1.0, 0.0, 0.2, 1.5, -1.5, 0.0], tool=[0.1, -0.2, 0.3])
+    yield load_arm_model(CONFIG / 'panda_arm.urdf')
 
 
 @pytest.mark.parametrize('locked', [(), (1,), (0, 6)])
