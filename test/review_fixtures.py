@@ -29,8 +29,7 @@ def _joint_state(t_ns: int, names: list[str], order: list[int], position: np.nda
 
 def write_foreign_mcap(path: Path, run, joint_names: tuple[str, ...], *, lock_joint: str,
                        namespace: str = '/arm') -> None:
-    """
-    Write an mcap-ros2-support file of a simulated run (see ``trajectory.simulate``).
+    """Write an mcap-ros2-support file of a simulated run (see ``trajectory.simulate``).
 
     Commands at every tick s (t_s = s dt) carry qd_{s+1}, the velocity of (t_s, t_{s+1}];
     five joint states per tick (at ``STATE_OFFSETS_S``) carry the same velocity and the
@@ -70,8 +69,7 @@ def write_foreign_mcap(path: Path, run, joint_names: tuple[str, ...], *, lock_jo
 
 def write_plain_bag(folder: Path, *, ticks: int, period_s: float, dropped_tick: int,
                     offset_m: np.ndarray) -> dict:
-    """
-    Write a lock-free BagWriter bag of a two-joint arm (joints ``a``, ``b``), 20 Hz-like.
+    """Write a lock-free BagWriter bag of a two-joint arm (joints ``a``, ``b``), 20 Hz-like.
 
     Commands at every tick but ``dropped_tick``; one joint state per tick; the planner's
     desired points on a line and actual points at desired + offset_m * sin(tick);

@@ -53,8 +53,7 @@ def task_time_origin_ns(bag) -> int:
 
 
 def raw_task_time(bag, index: int) -> tuple[int, float]:
-    """
-    Return the planner's tick and task time (s) of the command at ``index`` of the bag.
+    """Return the planner's tick and task time (s) of the command at ``index`` of the bag.
 
     From planner/task_time, matched by stamp, read with mcap-ros2-support.
     """
@@ -67,8 +66,7 @@ def raw_task_time(bag, index: int) -> tuple[int, float]:
 
 def simulated_jump(folder, switch_tick: int, lock_time_s: float, c0: bool, tmp_path,
                    summary) -> np.ndarray:
-    """
-    ``ftplanner simulate`` of the same lock: qd_{f+1} - qd_f at the switch from its CSV.
+    """``ftplanner simulate`` of the same lock: qd_{f+1} - qd_f at the switch from its CSV.
 
     The lock is in the tick during which the lock message came (its task time), the switch
     when the planner made it, with the planner's feedback gain (rad/s).

@@ -1,5 +1,4 @@
-"""
-ftplanner review of logs that another robot or tool wrote: no graph, no demo run needed.
+"""ftplanner review of logs that another robot or tool wrote: no graph, no demo run needed.
 
 The logs (see ``foreign_logs``) are written by mcap-ros2-support's writer, by rosbags' writer
 and by the package's BagWriter, with the joints listed in a new order in every message,

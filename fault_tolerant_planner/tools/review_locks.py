@@ -1,5 +1,4 @@
-"""
-Locks in a log, the planner's switch for each, and the joint states around it.
+"""Locks in a log, the planner's switch for each, and the joint states around it.
 
 The rules, in one place (the README's "Reviewing a recording" states them too):
 
@@ -36,8 +35,7 @@ SETTLE_S = 0.5                # how long after the stop the switch's step is loo
 
 @dataclass(frozen=True)
 class Lock:
-    """
-    One lock of a log (log times in int ns; indices into the command series).
+    """One lock of a log (log times in int ns; indices into the command series).
 
     :ivar joints: the joints that locked.
     :ivar columns: their columns in the joint series (those that the series has).

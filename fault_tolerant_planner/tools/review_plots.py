@@ -30,8 +30,7 @@ def time_label(review: Review) -> str:
 
 def write_review_plots(review: Review, folder: str | Path,
                        baseline: Review | None = None) -> list[Path]:
-    """
-    Write the review's PNG files into ``folder``; return the paths written.
+    """Write the review's PNG files into ``folder``; return the paths written.
 
     The zoom around the lock and the jumps are left out without a lock, the c(t) figure when
     neither run recorded ``planner/coefficient``.
@@ -58,8 +57,7 @@ def _save(fig, path: Path) -> Path:
 
 
 def _mark_lock(ax, review: Review, color: str = 'C3', label: str | None = None) -> None:
-    """
-    Vertical lines: lock message (dotted), locked set (dash-dot), switch (dashed).
+    """Vertical lines: lock message (dotted), locked set (dash-dot), switch (dashed).
 
     :param label: legend text prefix (e.g. ``this run``); None: no legend entries.
     """

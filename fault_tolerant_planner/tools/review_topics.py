@@ -1,5 +1,4 @@
-"""
-Which topics of a log the review reads: joint states, commands and the planner's topics.
+"""Which topics of a log the review reads: joint states, commands and the planner's topics.
 
 Names given without a leading ``/`` are resolved in ``--namespace``. Without ``--namespace`` the
 namespace is that of the joint-states topic, and the package's other topics (the lock message,
@@ -38,8 +37,7 @@ class ReviewError(PlannerError, ValueError):
 
 @dataclass(frozen=True)
 class ReviewOptions:
-    """
-    What to read.
+    """What to read.
 
     :ivar joint_states: measured JointState topic (None: ``joint_states`` or the only one).
     :ivar commands: command topic (None: ``joint_commands`` or the only array/trajectory
@@ -61,8 +59,7 @@ class ReviewOptions:
 
 @dataclass
 class JointTopics:
-    """
-    The joint topics read: states, commands (None), time base, namespace, planner's topics.
+    """The joint topics read: states, commands (None), time base, namespace, planner's topics.
 
     ``planner`` maps the keys of ``PLANNER_TOPICS`` to their decoded messages (empty lists
     for absent topics), and ``stamped`` to whether header stamps are the time base.

@@ -1,5 +1,4 @@
-"""
-Tick numbers and task time of a log's commands, from what the planner published.
+"""Tick numbers and task time of a log's commands, from what the planner published.
 
 The planner publishes ``planner/task_time`` (``sensor_msgs/TimeReference``) at every tick:
 ``header.stamp`` is the stamp of that tick's ``joint_commands`` message and ``time_ref`` the
@@ -24,8 +23,7 @@ FROM_FIRST_STATE = 'first recorded joint state'
 
 @dataclass(frozen=True)
 class TaskClock:
-    """
-    Time origin of the report and the tick of each command.
+    """Time origin of the report and the tick of each command.
 
     :ivar origin_ns: time 0, on the series' time base, int ns: with task times, the median of
         command time - task time over the matched commands (robust to timer jitter and to
