@@ -198,7 +198,7 @@ def check_task_feasible(scenario: Scenario, *, source: str | None = None) -> Non
     from fault_tolerant_planner.core.feasibility import check_run
     from fault_tolerant_planner.core.trajectory import simulate
     arm = scenario.arm
-    reach = float(np.sum(np.hypot(arm.a, arm.d)) + np.linalg.norm(arm.tool))
+    reach = arm.reach
     distance = float(np.linalg.norm(scenario.target_position))
     if distance > reach:
         raise InfeasibleScenarioError(
