@@ -2,13 +2,104 @@
 <robot name="ssrms_type_7dof" version="1.0">
   <!-- ssrms_type_7dof: exported by the ftplanner arm command from the arm model (fingerprint 29471daea517cd8a). Lengths m, angles rad, speeds rad/s; effort limits unknown (written as 0); acceleration limits are not part of URDF. -->
   <link name="base_link" />
-  <link name="link_1" />
-  <link name="link_2" />
-  <link name="link_3" />
-  <link name="link_4" />
-  <link name="link_5" />
-  <link name="link_6" />
-  <link name="link_7" />
+  <link name="link_1">
+    <visual>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0" />
+      <geometry>
+        <sphere radius="0.26" />
+      </geometry>
+    </visual>
+    <visual>
+      <origin xyz="0.0 0.0 0.3" rpy="0.0 0.0 0.0" />
+      <geometry>
+        <cylinder radius="0.13" length="0.6" />
+      </geometry>
+    </visual>
+  </link>
+  <link name="link_2">
+    <visual>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0" />
+      <geometry>
+        <sphere radius="0.26" />
+      </geometry>
+    </visual>
+    <visual>
+      <origin xyz="0.0 0.0 0.25" rpy="0.0 0.0 0.0" />
+      <geometry>
+        <cylinder radius="0.13" length="0.5" />
+      </geometry>
+    </visual>
+  </link>
+  <link name="link_3">
+    <visual>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0" />
+      <geometry>
+        <sphere radius="0.26" />
+      </geometry>
+    </visual>
+    <visual>
+      <origin xyz="2.5 0.0 0.25" rpy="0.0 1.4711276743037347 0.0" />
+      <geometry>
+        <cylinder radius="0.13" length="5.024937810560445" />
+      </geometry>
+    </visual>
+  </link>
+  <link name="link_4">
+    <visual>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0" />
+      <geometry>
+        <sphere radius="0.26" />
+      </geometry>
+    </visual>
+    <visual>
+      <origin xyz="2.5 0.0 0.25" rpy="0.0 1.4711276743037347 0.0" />
+      <geometry>
+        <cylinder radius="0.13" length="5.024937810560445" />
+      </geometry>
+    </visual>
+  </link>
+  <link name="link_5">
+    <visual>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0" />
+      <geometry>
+        <sphere radius="0.26" />
+      </geometry>
+    </visual>
+    <visual>
+      <origin xyz="0.0 0.0 0.25" rpy="0.0 0.0 0.0" />
+      <geometry>
+        <cylinder radius="0.13" length="0.5" />
+      </geometry>
+    </visual>
+  </link>
+  <link name="link_6">
+    <visual>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0" />
+      <geometry>
+        <sphere radius="0.26" />
+      </geometry>
+    </visual>
+    <visual>
+      <origin xyz="0.0 0.0 0.25" rpy="0.0 0.0 0.0" />
+      <geometry>
+        <cylinder radius="0.13" length="0.5" />
+      </geometry>
+    </visual>
+  </link>
+  <link name="link_7">
+    <visual>
+      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0" />
+      <geometry>
+        <sphere radius="0.26" />
+      </geometry>
+    </visual>
+    <visual>
+      <origin xyz="0.0 0.0 0.3" rpy="0.0 0.0 0.0" />
+      <geometry>
+        <cylinder radius="0.13" length="0.6" />
+      </geometry>
+    </visual>
+  </link>
   <link name="tip_link" />
   <joint name="joint_1" type="continuous">
     <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0" />

@@ -6,7 +6,8 @@ from fault_tolerant_planner.core import kinematics as kin
 from fault_tolerant_planner.core.arm_model import ArmModel, load_arm_model
 from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.manipulability import manipulability
-from fault_tolerant_planner.core.urdf_chain import arm_from_urdf_string, origin_transform
+from fault_tolerant_planner.core.urdf_chain import (
+    arm_from_urdf_string, origin_transform, parse_urdf)
 from fault_tolerant_planner.core.urdf_export import arm_to_urdf, rotation_to_rpy
 from fault_tolerant_planner.tools.cli import main
 import numpy as np
@@ -119,3 +120,17 @@ def test_arm_command_unparsable_urdf(tmp_path, capsys):
     assert main(['arm', str(tmp_path / 'bad.urdf')]) == 2
     err = capsys.readouterr().err
     assert 'urdf: does not parse' in err and err.count('\n') == 1
+
+
+def test_exported_geometry_is_a_stick_figure_through_the_joints(arm):
+    # Every link's cylinder runs from its origin to the next joint's (or the tip's) origin.
+    robot = parse_urdf(arm_to_urdf(arm))
+    joints = {joint.parent: joint for joint in robot.joints}
+    for link in robot.links[1:-1]:
+        sphere, cylinder = link.visuals
+        assert sphere.geometry.radius == 2 * cylinder.geometry.radius == 0.26
+        pose = origin_transform(cylinder.origin.xyz, cylinder.origin.rpy)
+        half = cylinder.geometry.length / 2
+        ends = [pose[:3, 3] + pose[:3, 2] * s * half for s in (-1, 1)]
+        np.testing.assert_allclose(ends[0], 0.0, atol=1e-12)
+        np.testing.assert_allclose(ends[1], joints[link.name].origin.xyz, atol=1e-12)

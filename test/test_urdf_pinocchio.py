@@ -6,6 +6,7 @@ with its own algorithms, so agreement checks the chain extraction and the link f
 """
 
 from fault_tolerant_planner.core import kinematics as kin
+from fault_tolerant_planner.core.arm_model import load_arm_model
 from fault_tolerant_planner.core.joint_lock import healthy_mask
 from fault_tolerant_planner.core.manipulability import (
     manipulability, manipulability_with_gradient)
@@ -13,7 +14,7 @@ from fault_tolerant_planner.core.resolved_rate import rate_terms
 from fault_tolerant_planner.core.urdf_chain import parse_urdf
 import numpy as np
 import pytest
-from urdf_support import configurations_within_limits, load_test_arm, URDF_ARMS
+from urdf_support import CONFIG, configurations_within_limits, load_test_arm, URDF_ARMS
 
 pin = pytest.importorskip('pinocchio', reason='pinocchio (PyPI "pin", requirements-test.txt) '
                           'is not importable here')
@@ -114,3 +115,15 @@ def test_manipulability_and_gradient_match_finite_differences(name, locked):
         'bia,baj,bj->bi', pinv, jacobian[..., mask], general.gradient)
     np.testing.assert_allclose(terms.null[..., mask], projected, rtol=0,
                                atol=1e-9 * np.abs(projected).max())
+
+
+def test_paper_arm_exported_as_urdf_agrees_with_pinocchio(arm):
+    # The DH model itself against pinocchio on config/ssrms_arm.urdf (continuous joints).
+    path = CONFIG / 'ssrms_arm.urdf'
+    exported = load_arm_model(path)
+    configurations = np.random.default_rng(13).uniform(-np.pi, np.pi, (100, 7))
+    positions, jacobians = _pinocchio_tip(exported, path, configurations)
+    np.testing.assert_allclose(kin.forward_kinematics(arm, configurations), positions,
+                               rtol=0, atol=TOLERANCE)
+    np.testing.assert_allclose(kin.position_jacobian(arm, configurations), jacobians,
+                               rtol=0, atol=TOLERANCE)

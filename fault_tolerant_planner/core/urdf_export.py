@@ -14,7 +14,7 @@ from xml.etree import ElementTree
 
 from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.errors import ConfigError
-from fault_tolerant_planner.core.link_table import rotation_about
+from fault_tolerant_planner.core.link_table import rotation_about, z_to_axis
 import numpy as np
 
 
@@ -51,10 +51,32 @@ def _drop_unused_position_limits(element: ElementTree.Element) -> None:
             limit.attrib.pop('upper', None)
 
 
+def _segment_visuals(end: np.ndarray, radius: float) -> list:
+    """
+    Return a sphere at a link's origin and a cylinder from there to ``end`` (m, link frame).
+
+    For display only (``robot_state_publisher``, RViz, Foxglove): the arm drawn as a stick
+    figure through its joint origins.
+    """
+    from urdf_parser_py.urdf import Cylinder, Pose, Sphere, Visual
+    joint = Pose(xyz=[0.0, 0.0, 0.0], rpy=[0.0, 0.0, 0.0])
+    visuals = [Visual(geometry=Sphere(radius=2.0 * radius), origin=joint)]
+    length = float(np.linalg.norm(end))
+    if length > 1e-9:
+        turn = z_to_axis(end / length)
+        visuals.append(Visual(geometry=Cylinder(radius=radius, length=length),
+                              origin=Pose(xyz=_clean(end / 2.0),
+                                          rpy=_clean(rotation_to_rpy(turn[:3, :3])))))
+    return visuals
+
+
 def arm_to_urdf(model: ArmModel, *, base_link: str = 'base_link', tip_link: str = 'tip_link',
                 effort: float = 0.0) -> str:
     """
-    Return the URDF XML of ``model``: links, joints and limits, no geometry.
+    Return the URDF XML of ``model``: links, joints, limits and a stick-figure geometry.
+
+    The geometry (spheres at the joints, cylinders between them, radius 1 % of the reach) is
+    for display; the kinematics do not read it.
 
     :param base_link: name of the link of the base frame.
     :param tip_link: name of the link whose origin is the end-effector point.
@@ -69,13 +91,25 @@ def arm_to_urdf(model: ArmModel, *, base_link: str = 'base_link', tip_link: str 
     links = [base_link] + [f'link_{i + 1}' for i in range(n)] + [tip_link]
     if len(set(links)) != len(links):
         raise ConfigError('links', f'link names must be unique: {links}')
-    robot = Robot(name=model.name)
-    for name in links:
-        robot.add_link(Link(name=name))
+    origins = []
     previous_after = np.eye(4)
-    for i, name in enumerate(model.joint_names):
-        origin = (previous_after @ table.before[i]
-                  @ rotation_about(table.axes[i], float(model.theta[i])))
+    for i in range(n):
+        origins.append(previous_after @ table.before[i]
+                       @ rotation_about(table.axes[i], float(model.theta[i])))
+        previous_after = table.after[i]
+    end = np.eye(4)
+    end[:3, :3], end[:3, 3] = model.tip_rotation, model.tool
+    tip = previous_after @ end
+    radius = float(f'{max(0.005, 0.01 * model.reach):.2g}')
+    robot = Robot(name=model.name)
+    ends = [origin[:3, 3] for origin in origins[1:]] + [tip[:3, 3]]
+    for i, name in enumerate(links):
+        link = Link(name=name)
+        if 1 <= i <= n:
+            for visual in _segment_visuals(ends[i - 1], radius):
+                link.add_aggregate('visual', visual)
+        robot.add_link(link)
+    for i, (name, origin) in enumerate(zip(model.joint_names, origins)):
         lower, upper = float(model.position_lower[i]), float(model.position_upper[i])
         bounded = math.isfinite(lower) and math.isfinite(upper)
         limit = JointLimit(effort=effort, velocity=float(model.velocity_limit[i]),
@@ -83,10 +117,6 @@ def arm_to_urdf(model: ArmModel, *, base_link: str = 'base_link', tip_link: str 
         robot.add_joint(Joint(name=name, parent=links[i], child=links[i + 1],
                               joint_type='revolute' if bounded else 'continuous',
                               axis=_clean(table.axes[i]), origin=_pose(origin), limit=limit))
-        previous_after = table.after[i]
-    end = np.eye(4)
-    end[:3, :3], end[:3, 3] = model.tip_rotation, model.tool
-    tip = previous_after @ end
     robot.add_joint(Joint(name=f'{tip_link}_joint', parent=links[n], child=tip_link,
                           joint_type='fixed', origin=_pose(tip)))
     element = robot.to_xml()
