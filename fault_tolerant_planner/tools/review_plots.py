@@ -57,26 +57,35 @@ def _save(fig, path: Path) -> Path:
 
 
 def _mark_lock(ax, review: Review, color: str = 'C3', label: str | None = None) -> None:
-    """Vertical lines: lock message (dotted), locked set (dash-dot), switch (dashed).
+    """Vertical lines of every lock: message (dotted), locked set (dash-dot), switch (dashed).
 
-    :param label: legend text prefix (e.g. ``this run``); None: no legend entries.
+    :param label: legend text prefix (e.g. ``this run``); None: no legend entries (the first
+        lock's lines carry them).
     """
-    lock = review.figures.get('lock') or {}
-    for key, style, text in (('lock_message_time_s', ':', 'lock message'),
-                             ('locked_joints_time_s', '-.', 'planner/locked_joints'),
-                             ('switch_time_s', '--', 'planner switch')):
-        if lock.get(key) is not None:
-            ax.axvline(lock[key], color=color, ls=style, lw=1.0,
-                       label=None if label is None else f'{label}: {text}')
+    rows = review.figures.get('locks') or [{'lock': review.figures.get('lock')}]
+    for number, row in enumerate(rows):
+        lock = row['lock'] or {}
+        for key, style, text in (('lock_message_time_s', ':', 'lock message'),
+                                 ('locked_joints_time_s', '-.', 'planner/locked_joints'),
+                                 ('switch_time_s', '--', 'planner switch')):
+            if lock.get(key) is not None:
+                ax.axvline(lock[key], color=color, ls=style, lw=1.0,
+                           label=None if label is None or number else f'{label}: {text}')
 
 
 def _lock_title(review: Review) -> str:
-    lock = review.figures.get('lock')
-    if lock is None:
+    rows = review.figures.get('locks') or []
+    if not rows:
         return 'no lock in the log'
+    if len(rows) > 1:
+        return f'{len(rows)} locks: ' + ', '.join(
+            f'{r["lock"]["joint"]} ({_switch_text(r["lock"], "switch ")})' for r in rows)
+    return f'{rows[0]["lock"]["joint"]} locked, {_switch_text(rows[0]["lock"])}'
+
+
+def _switch_text(lock: dict, prefix: str = 'switch at t = ') -> str:
     switch = lock.get('switch_time_s')
-    at = 'no switch found' if switch is None else f'switch at t = {switch:.2f} s'
-    return f'{lock["joint"]} locked, {at}'
+    return 'no switch found' if switch is None else f'{prefix}{switch:.2f} s'
 
 
 def _zoom_window(review: Review) -> tuple[float, float] | None:
@@ -98,7 +107,8 @@ def _joint_velocities(review: Review, baseline: Review | None, path: Path,
     axes = axes.ravel()
     states, commands = review.series.get('states'), review.series.get('commands')
     other = baseline.series.get('commands') if baseline is not None else None
-    locked = (review.figures.get('lock') or {}).get('locked_joints', [])
+    locked = [joint for row in review.figures.get('locks') or []
+              for joint in row['lock']['locked_joints']]
     marker = 'o' if window is not None else None
     for k, joint in enumerate(joints):
         ax = axes[k]
