@@ -146,7 +146,7 @@ BAD = [
     (_robot(*_FOUR[:3], _joint('j4', 'l3', 'l4', kind='prismatic')),
      "joint 'j4': type 'prismatic' is not supported"),
     (_robot(_joint('j0', 'l0', 'l1', kind='floating', axis=None, limit=''),
-            *_serial(5)[1:]), "joint 'j0': type 'floating'"),
+            *_serial(5)[1:]), "joint 'j0': type 'floating'.*base link 'l1'"),
     (_robot(*_FOUR[:2], _joint('j3', 'l2', 'l3', kind='planar'), _FOUR[3]),
      "joint 'j3': type 'planar'"),
     (_robot(*_FOUR[:3], _joint('j4', 'l3', 'l4', extra='<mimic joint="j3"/>')),

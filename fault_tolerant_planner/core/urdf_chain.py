@@ -208,8 +208,11 @@ def arm_from_urdf_robot(robot, *, base_link: str | None = None, tip_link: str | 
             fixed = fixed @ origin
             continue
         if joint.type not in ARM_JOINT_TYPES:
+            hint = (f'; start the chain below it (base link {joint.child!r})'
+                    if not names and joint.type in ('floating', 'planar') else '')
             raise ConfigError(f'joint {joint.name!r}', f'type {joint.type!r} is not supported '
-                              f'(only revolute, continuous and fixed joints)', source=source)
+                              f'(only revolute, continuous and fixed joints){hint}',
+                              source=source)
         if joint.mimic is not None:
             raise ConfigError(f'joint {joint.name!r}', f'mimics {joint.mimic.joint!r}: mimic '
                               'joints are not supported', source=source)
