@@ -16,7 +16,8 @@ position p_e (m), the 3 x n position Jacobian J_P (m/rad) and w = sqrt(det(J_P J
 ``--json`` prints one object with the keys ``joint_names``, ``position_m`` (3),
 ``jacobian`` (3 lists of n) and ``manipulability``, and also ``name``, ``convention``,
 ``base_link``, ``tip_link``, ``axes`` (n lists of 3), ``position_lower_rad``,
-``position_upper_rad``, ``velocity_limit_rad_s`` (null for no limit) and ``q_rad``. ``--urdf OUT`` writes the model as a URDF (links, joints, limits).
+``position_upper_rad``, ``velocity_limit_rad_s`` (null for no limit) and ``q_rad``.
+``--urdf OUT`` writes the model as a URDF (links, joints, limits, a stick-figure geometry).
 
 Bad input (a URDF that does not parse, an unknown, ambiguous or unconnected tip, an
 unsupported joint type, fewer than 4 joints, missing limits): one line naming the problem,
