@@ -146,6 +146,9 @@ def test_demo_folder_and_joint_states_alone(demo_runs, capsys):
     alone = review_json([str(folder), '--commands', 'none'], capsys)
     assert alone['source']['commands_topic'] is None and len(alone['locks']) == 1
     assert alone['jump']['commanded'] is None
+    assert alone['source']['ticks_from'] == 'planner/task_time'     # times are task times
+    assert alone['lock']['lock_message_time_s'] == figures['lock']['lock_message_time_s']
+    assert alone['jump']['measured_window_s'] == figures['jump']['measured_window_s']
     measured = np.array(alone['jump']['measured']['jump_rad_s'])
     np.testing.assert_array_equal(measured, figures['jump']['measured']['jump_rad_s'])
     norm = np.linalg.norm(commanded)

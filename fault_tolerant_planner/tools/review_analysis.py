@@ -65,7 +65,7 @@ def review_log(log, options: ReviewOptions, *, name: str = '') -> Review:
     model = arm if states.names == arm.joint_names else None
     if model is None:
         notes.append(f'the joints are not those of the arm {arm.name}: no kinematics, limits')
-    clock = task_clock(planner['task_time'], commands, states, notes)
+    clock = task_clock(planner['task_time'], commands, states, notes, topics.stamped)
     dt = (rate_figures(commands.time_ns)['nominal_period_s'] if commands is not None
           else clock.period_s)
     locks = find_locks(planner, commands, states.names, notes)

@@ -4,8 +4,9 @@ The planner publishes ``planner/task_time`` (``sensor_msgs/TimeReference``) at e
 ``header.stamp`` is the stamp of that tick's ``joint_commands`` message and ``time_ref`` the
 task time t_k = k dt. Commands are matched to it by stamp, so a recording that started late
 still numbers its ticks as the planner did. Without it, ticks are numbered from the first
-recorded command and times counted from it (the notes say so); a log without commands counts
-time from its first joint state.
+recorded command and times counted from it (the notes say so). Without commands, times are task
+times if the log has ``planner/task_time`` on the stamps' clock, else counted from the first
+joint state.
 """
 
 from dataclasses import dataclass
@@ -60,9 +61,20 @@ class TaskClock:
 
 
 def task_clock(task_times: list[LoggedMessage], commands: JointSeries | None,
-               states: JointSeries, notes: list[str]) -> TaskClock:
-    """Build the clock of the report (see the module's rules)."""
+               states: JointSeries, notes: list[str], stamped: bool = True) -> TaskClock:
+    """Build the clock of the report (see the module's rules).
+
+    :param task_times: the ``planner/task_time`` messages (may be empty).
+    :param commands: the commands (None: none read).
+    :param states: the joint states.
+    :param notes: the review's notes; a line is added when the fallback is used.
+    :param stamped: the series' time base is header stamps (else log times).
+    :return: the clock.
+    """
     if commands is None:
+        if task_times and stamped:
+            offsets = [stamp_ns(m.message) - time_ns(m.message.time_ref) for m in task_times]
+            return TaskClock(int(np.median(offsets)), FROM_TASK_TIME, None, None)
         return TaskClock(int(states.time_ns[0]), FROM_FIRST_STATE, None, None)
     by_stamp = {stamp_ns(m.message): time_ns(m.message.time_ref) for m in task_times}
     matched = np.array([by_stamp.get(int(s), -1) if s > 0 else -1 for s in commands.stamps],
