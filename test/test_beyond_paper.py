@@ -1,11 +1,9 @@
 """Beyond the paper: direct c(t), unknown joint, report; each claim checked on 4.3."""
 
 import json
+from pathlib import Path
 import subprocess
 import sys
-
-import numpy as np
-import pytest
 
 from fault_tolerant_planner.core.coefficient_file import load_coefficient_file
 from fault_tolerant_planner.core.direct_fit import bernstein_basis, fit_direct
@@ -13,6 +11,8 @@ from fault_tolerant_planner.core.online_planner import OnlinePlanner
 from fault_tolerant_planner.core.sweep import lock_sweep
 from fault_tolerant_planner.core.trajectory import simulate
 from fault_tolerant_planner.tools.cli import main
+import numpy as np
+import pytest
 
 
 def test_bernstein_basis_meets_eq_32_and_sums_to_the_bump():
@@ -127,6 +127,18 @@ def test_report_command():
     assert all('does not move the end-effector' in joints['joint_7'][m]['reason']
                for m in ('paper', 'direct'))
     assert figures['unknown_joint']['status'] == 'no_gain'
+    # The README's tables are this output.
+    readme = ' '.join((Path(__file__).resolve().parent.parent / 'README.md').read_text(
+        encoding='utf-8').split())
+    for name, row in joints.items():
+        cells = [f'{100 * row[m]["avg_reduction"]:.1f} % / {100 * row[m]["max_reduction"]:.1f} %'
+                 .replace('-', '\N{MINUS SIGN}') if row[m]['status'] == 'ok' else '—'
+                 for m in ('paper', 'direct')]
+        assert f'| {name} | {cells[0]} | {cells[1]} |' in readme, name
+    direct = methods['direct']
+    assert (f'| direct: c(t) optimised for eq. (30) | {direct["avg_jump"]:.3e} | '
+            f'{direct["max_jump"]:.3e} | {100 * direct["avg_reduction"]:.1f} % |'
+            ).replace('e-03', 'e-3') in readme
     delays = figures['detection_delay']
     assert [d['delay_ticks'] for d in delays] == [0, 1, 2, 3, 5]
     deviations = [d['max_position_deviation_m'] for d in delays]

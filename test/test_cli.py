@@ -5,12 +5,10 @@ import json
 import subprocess
 import sys
 
+from conftest import CONFIG
+from fault_tolerant_planner.tools.cli import main
 import numpy as np
 import pytest
-
-from fault_tolerant_planner.tools.cli import main
-
-from conftest import CONFIG
 
 
 @pytest.fixture(scope='module')
@@ -76,8 +74,13 @@ def test_simulate_reports_a_run_that_leaves_a_limit(tmp_path, capsys):
     out_csv = tmp_path / 'run.csv'
     assert main(['simulate', '--lock', 'joint_4', '--at', '9.15', '--csv', str(out_csv)]) == 0
     err = capsys.readouterr().err
-    assert ('warning: joint_4 locked at t_f = 9.15 s: joint_5 acceleration at t = 9.85 s: '
-            '83.1 rad/s^2 > 0.5 rad/s^2 limit') in err
+    rows = np.array(list(csv.reader(out_csv.open()))[1:], dtype=float)
+    qd_5 = np.concatenate([rows[:, 12], [0.0]])        # qd_s, then the hold after the task
+    steps = np.abs(np.diff(qd_5[183:])) / 0.05          # after the lock at step 183
+    s = int(np.argmax(steps[1:])) + 184                 # qd_{s+1} - qd_s, sent at t_s
+    assert (f'warning: joint_4 locked at t_f = 9.15 s: joint_5 acceleration at '
+            f't = {s * 0.05:.2f} s: {steps[1:].max():.3g} rad/s^2 > 0.5 rad/s^2 '
+            'limit') in err
     checks = json.loads((tmp_path / 'run.checks.json').read_text())
     assert not checks['within_limits_and_threshold']
     assert {v['check'] for v in checks['violations']} >= {'acceleration', 'position'}
@@ -95,3 +98,15 @@ def test_help_is_fast_and_imports_no_numerics():
     done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                           check=True)
     assert done.stdout.strip() == '[]'
+
+
+def test_readme_drift_figures_are_those_of_reproduce(reproduced):
+    s42 = reproduced['section_4_2']
+    readme = ' '.join((CONFIG.parent / 'README.md').read_text(encoding='utf-8').split())
+    free = s42['max_position_deviation_lock_free_c0_m'][0] * 1e3
+    locked = s42['max_position_deviation_before_m'][0] * 1e3
+    assert free > locked                 # the lock-free c = 0 run drifts the most
+    assert (f'up to {free:.2f} mm (x) in the lock-free run and {locked:.2f} mm with the lock '
+            'at 10 s') in readme
+    optimal = ', '.join(f'{d * 1e3:.2f}' for d in s42['max_position_deviation_m'])
+    assert f'| 4.2 max deviation x, y, z with optimal c (mm) | {optimal} |' in readme

@@ -1,10 +1,9 @@
 """Section 3.2 search: feasibility against full runs, grid minimum, refinement, Section 4.2."""
 
-import numpy as np
-import pytest
-
 from fault_tolerant_planner.core.optimizer import evaluate_grid, optimize_constant_c
 from fault_tolerant_planner.core.trajectory import check_limits, simulate
+import numpy as np
+import pytest
 
 
 def _feasible_by_full_run(arm, path, q0, c, lock_step, threshold):

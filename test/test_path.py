@@ -1,10 +1,9 @@
 """Trapezoidal straight-line path."""
 
-import numpy as np
-import pytest
-
 from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.path import straight_line_path, trapezoidal_profile
+import numpy as np
+import pytest
 
 
 @pytest.mark.parametrize('duration, blend', [(20.0, 5.0), (12.0, 2.0)])

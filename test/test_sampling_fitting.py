@@ -1,13 +1,12 @@
 """Section 3.3: sampling (bisection against exhaustive), constrained fit, segment points."""
 
-import numpy as np
-import pytest
-from numpy.polynomial import Polynomial
-
 from fault_tolerant_planner.core.fitting import (
     CoefficientFunction, fit_boundary_polynomial, fit_coefficient_function)
 from fault_tolerant_planner.core.sampling import (
-    SampleSet, sample_lock_steps, sample_optimal_c)
+    sample_lock_steps, sample_optimal_c, SampleSet)
+import numpy as np
+from numpy.polynomial import Polynomial
+import pytest
 
 
 @pytest.fixture(scope='module')

@@ -1,10 +1,9 @@
 """The batched search with look-ahead finds what the one-step-per-round search finds."""
 
-import numpy as np
-import pytest
-
 from fault_tolerant_planner.core.optimizer import contiguous_run
 from fault_tolerant_planner.core.sampling import _search
+import numpy as np
+import pytest
 
 
 def _plain_search(prelock_ok, jump_norm, feasible, batch_per_round):

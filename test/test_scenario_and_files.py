@@ -2,18 +2,16 @@
 
 from dataclasses import replace
 
-import numpy as np
-import pytest
-import yaml
-
+from conftest import CONFIG
 from fault_tolerant_planner.core.coefficient_file import (
     coefficient_file_data, load_coefficient_file, write_coefficient_file)
 from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.fitting import fit_coefficient_function
 from fault_tolerant_planner.core.sampling import sample_lock_steps, sample_optimal_c
 from fault_tolerant_planner.core.scenario import load_scenario, scenario_from_dict
-
-from conftest import CONFIG
+import numpy as np
+import pytest
+import yaml
 
 
 def _scenario_data():

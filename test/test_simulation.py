@@ -1,13 +1,12 @@
 """Batched runs against a plain per-run loop, and the paper's Table 3 (c = 0)."""
 
-import numpy as np
-import pytest
-
 from fault_tolerant_planner.core.joint_lock import healthy_mask
 from fault_tolerant_planner.core.resolved_rate import rate_terms
 from fault_tolerant_planner.core.simulation import (
     constant_table, function_table, healthy_runs, locked_runs)
 from fault_tolerant_planner.core.trajectory import check_limits, simulate
+import numpy as np
+import pytest
 
 TABLE_3_BEFORE = [7.891e-3, 1.940e-2, 3.682e-3, 5.114e-4, 2.774e-4, 6.048e-4, 0.0]
 

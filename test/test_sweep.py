@@ -1,11 +1,10 @@
 """Section 4.4 sweep: single runs agree; the paper's averages before and after compensation."""
 
-import numpy as np
-import pytest
-
 from fault_tolerant_planner.core.sweep import lock_sweep
 from fault_tolerant_planner.core.trajectory import simulate
 from fault_tolerant_planner.tools.pipeline import unknown_lock
+import numpy as np
+import pytest
 
 
 def test_sweep_jumps_equal_single_runs(scenario_43):

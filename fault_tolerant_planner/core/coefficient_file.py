@@ -1,4 +1,5 @@
-"""The c_k(t) file: a fitted coefficient function and what it was made for (YAML).
+"""
+The c_k(t) file: a fitted coefficient function and what it was made for (YAML).
 
 The file records the arm and path fingerprints and the locked joint; loading it for another
 arm, path or joint is refused with the field named. Units: t in s, c in rad^2/(m^3 s), jumps
@@ -12,15 +13,14 @@ beat c = 0, written for study only (``precompute --allow-no-gain``).
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-import yaml
-
 from fault_tolerant_planner.core.config_fields import as_float, load_yaml_mapping, require
 from fault_tolerant_planner.core.direct_fit import BernsteinCoefficient, DirectFit
 from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.fitting import CoefficientFunction, Fit
 from fault_tolerant_planner.core.sampling import SampleSet
 from fault_tolerant_planner.core.scenario import Scenario
+import numpy as np
+import yaml
 
 FORMAT = 'fault_tolerant_planner/coefficient_function'
 VERSION = 1
@@ -30,7 +30,8 @@ UNITS = {'time': 's', 'c': 'rad^2/(m^3 s)', 'jump': 'rad/s'}
 
 @dataclass(frozen=True)
 class CoefficientFile:
-    """A loaded c_k(t) file.
+    """
+    A loaded c_k(t) file.
 
     :ivar function: the coefficient function.
     :ivar locked_joint: the joint it was made for.
@@ -48,7 +49,7 @@ class CoefficientFile:
 
 
 def _header(scenario: Scenario, method: str) -> dict:
-    """What every c_k(t) file starts with: format, units, method, arm and path it is for."""
+    """Return what every c_k(t) file starts with: format, units, method, arm and path."""
     return {
         'format': FORMAT, 'version': VERSION, 'units': dict(UNITS), 'method': method,
         'arm': {'name': scenario.arm.name, 'fingerprint': scenario.arm.fingerprint()},
@@ -60,7 +61,7 @@ def _header(scenario: Scenario, method: str) -> dict:
 
 def coefficient_file_data(scenario: Scenario, samples: SampleSet, fit: Fit, *,
                           method: str = 'paper', verification: dict | None = None) -> dict:
-    """The mapping written to a c_k(t) file."""
+    """Return the mapping written to a c_k(t) file."""
     data = {
         **_header(scenario, method),
         'locked_joint': scenario.lock_joint,
@@ -85,7 +86,7 @@ def coefficient_file_data(scenario: Scenario, samples: SampleSet, fit: Fit, *,
 
 def direct_file_data(scenario: Scenario, fit: DirectFit, *, locked_joint: str,
                      joints: list[str], verification: dict | None = None) -> dict:
-    """The mapping written for a c(t) of :func:`direct_fit.fit_direct`."""
+    """Return the mapping written for a c(t) of :func:`direct_fit.fit_direct`."""
     data = {
         **_header(scenario, 'direct'),
         'locked_joint': locked_joint, 'joints_considered': list(joints),
@@ -106,7 +107,8 @@ def write_coefficient_file(path: str | Path, data: dict) -> None:
 
 def load_coefficient_file(path: str | Path, *, scenario: Scenario | None = None,
                           locked_joint: str | None = None) -> CoefficientFile:
-    """Load and check a c_k(t) file.
+    """
+    Load and check a c_k(t) file.
 
     :param scenario: if given, the file must have been made for its arm and path.
     :param locked_joint: if given, the file must have been made for this joint.

@@ -5,14 +5,14 @@ import math
 from pathlib import Path
 from typing import Any
 
+from fault_tolerant_planner.core.errors import ConfigError
 import numpy as np
 import yaml
 
-from fault_tolerant_planner.core.errors import ConfigError
-
 
 def load_yaml_mapping(path: str | Path) -> dict:
-    """Read a YAML file whose top level is a mapping.
+    """
+    Read a YAML file whose top level is a mapping.
 
     :raises ConfigError: the file is missing, unreadable, not YAML, or not a mapping.
     """

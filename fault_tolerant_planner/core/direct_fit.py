@@ -1,4 +1,5 @@
-"""c(t) optimised directly for eq. (30): the mean jump over every lock time at once.
+"""
+c(t) optimised directly for eq. (30): the mean jump over every lock time at once.
 
 The paper samples optimal constants and fits a polynomial (:mod:`fitting`); that function is
 not what minimises the jump of an unexpected lock. Here c(t) is parametrised smoothly with
@@ -42,17 +43,16 @@ smoothing is about 1 % of the initial worst jump.
 
 from dataclasses import dataclass
 
-import numpy as np
-from scipy.optimize import minimize
-from scipy.special import comb
-
 from fault_tolerant_planner.core.arm_model import ArmModel
-from fault_tolerant_planner.core.feasibility import check_coefficient, CoefficientCheck
 from fault_tolerant_planner.core.joint_lock import healthy_mask
 from fault_tolerant_planner.core.path import TaskPath
 from fault_tolerant_planner.core.resolved_rate import rate_terms
 from fault_tolerant_planner.core.simulation import function_table, healthy_runs
 from fault_tolerant_planner.core.sweep import lock_sweep
+from fault_tolerant_planner.core.verification import check_coefficient, CoefficientCheck
+import numpy as np
+from scipy.optimize import minimize
+from scipy.special import comb
 
 SMOOTHING = 1e-9   # rad/s: ||r|| is replaced by sqrt(||r||^2 + SMOOTHING^2) in the solver
 SETTLED = 1e-3     # outer stopping rule: ||b_new - b|| <= SETTLED ||b_new||
@@ -72,7 +72,8 @@ def bernstein_basis(times: np.ndarray, duration: float, degree: int) -> np.ndarr
 
 @dataclass(frozen=True)
 class BernsteinCoefficient:
-    """c(t) = tau (1 - tau) sum_j b_j B_j,p(tau), tau = t / T; zero outside [0, T].
+    """
+    c(t) = tau (1 - tau) sum_j b_j B_j,p(tau), tau = t / T; zero outside [0, T].
 
     :ivar weights: b_j, shape (p + 1,), rad^2/(m^3 s).  :ivar duration: T, s.
     """
@@ -82,7 +83,7 @@ class BernsteinCoefficient:
 
     @property
     def degree(self) -> int:
-        """The Bernstein degree p."""
+        """Return the Bernstein degree p."""
         return len(self.weights) - 1
 
     def __call__(self, t: np.ndarray | float) -> np.ndarray:
@@ -94,7 +95,8 @@ class BernsteinCoefficient:
 
 @dataclass(frozen=True)
 class DirectFit:
-    """A directly optimised c(t).
+    """
+    A directly optimised c(t).
 
     :ivar function: the coefficient function.
     :ivar iterations: outer iterations used.
@@ -146,7 +148,8 @@ def _jump_model(model: ArmModel, path: TaskPath, q0: np.ndarray, c_of_t: np.ndar
 
 def _solve_surrogate(constants: np.ndarray, matrices: np.ndarray, joint_weights: np.ndarray,
                      start: np.ndarray, worst: bool = False) -> tuple[np.ndarray, str]:
-    """Minimise the weighted mean (or smooth max) of ||constant + matrix @ b||; convex.
+    """
+    Minimise the weighted mean (or smooth max) of ||constant + matrix @ b||; convex.
 
     :return: the minimiser b, and ``''`` if BFGS converged (see the module's stopping rule),
         else its message.
@@ -183,7 +186,8 @@ def fit_direct(model: ArmModel, path: TaskPath, q0: np.ndarray, joints: list[int
                joint_weights: np.ndarray | None = None, degree: int = 6,
                threshold: np.ndarray | None = None, iterations: int | None = None,
                objective: str = 'mean') -> DirectFit:
-    """Optimise c(t) for the mean (or worst) jump over every lock step of ``joints``.
+    """
+    Optimise c(t) for the mean (or worst) jump over every lock step of ``joints``.
 
     :param joints: indices of the joints whose lock is considered.
     :param joint_weights: weight per joint (default: 1 / mean jump with c = 0).
@@ -243,18 +247,21 @@ def fit_direct(model: ArmModel, path: TaskPath, q0: np.ndarray, joints: list[int
     b, sweeps = best, best_sweeps
     shrink, check = 1.0, None
     if threshold is not None:
-        check = check_coefficient(model, path, q0, sweeps, threshold,
-                                  uncompensated=uncompensated)
+        def check_of(candidate: dict) -> CoefficientCheck:
+            return check_coefficient(model, path, q0, candidate, threshold,
+                                     uncompensated=uncompensated)
+
+        check = check_of(sweeps)
         if not check.ok:
-            zero_check = check_coefficient(model, path, q0, uncompensated, threshold,
-                                           uncompensated=uncompensated)
+            zero_check = check_of(uncompensated)
             if zero_check.ok:
-                shrink, sweeps, check = _shrink(sweep_all, b, model, path, q0, threshold,
-                                                uncompensated)
+                shrink, sweeps, check = _shrink(b, sweep_all, check_of)
                 if not check.ok:
-                    failure = f'no shrink of c(t) passes the checks: {check.reason}'
+                    failure = _join(f'no shrink of c(t) passes the checks: {check.reason}',
+                                    failure)
             else:
-                failure = f'{check.reason}; c = 0 fails as well: {zero_check.reason}'
+                failure = _join(f'{check.reason}; c = 0 fails as well: {zero_check.reason}',
+                                failure)
     return DirectFit(function=BernsteinCoefficient(weights=shrink * b, duration=path.duration),
                      iterations=used, shrink=shrink, sweeps=sweeps,
                      uncompensated=uncompensated, objective=objective,
@@ -262,26 +269,31 @@ def fit_direct(model: ArmModel, path: TaskPath, q0: np.ndarray, joints: list[int
                      converged=settled, check=check, joint_weights=joint_weights)
 
 
-def _shrink(sweep_all, b: np.ndarray, model: ArmModel, path: TaskPath, q0: np.ndarray,
-            threshold: np.ndarray, uncompensated: dict) -> tuple[float, dict, CoefficientCheck]:
-    """Largest factor s in (0, 1) with s b passing the checks, by bisection (c = 0 passes).
+def _join(first: str, then: str) -> str:
+    """Return both reasons on one line, the first first (either may be empty)."""
+    return '; '.join(reason for reason in (first, then) if reason)
 
-    :return: the factor (0 if none of the halvings passes), its sweeps and its checks.
+
+def _shrink(b: np.ndarray, sweep_all, check_of) -> tuple[float, dict, CoefficientCheck]:
+    """
+    Return the largest factor s in (0, 1) found by bisection with s b passing the checks.
+
+    c = 0 (s = 0) passes; ``SHRINK_HALVINGS`` halvings of [0, 1] are tried.
+
+    :param sweep_all: b -> {joint: SweepResult}.  :param check_of: sweeps -> checks.
+    :return: the factor, its sweeps and its checks; if none passes, the smallest factor
+        tried with its (failed) checks.
     """
     good, bad = 0.0, 1.0
-    good_sweeps = uncompensated
-    good_check = check_coefficient(model, path, q0, uncompensated, threshold,
-                                   uncompensated=uncompensated)
-    last_failure = None
+    good_sweeps = good_check = last_failure = None
     for _ in range(SHRINK_HALVINGS):
         mid = 0.5 * (good + bad)
         sweeps = sweep_all(mid * b)
-        check = check_coefficient(model, path, q0, sweeps, threshold,
-                                  uncompensated=uncompensated)
+        check = check_of(sweeps)
         if check.ok:
             good, good_sweeps, good_check = mid, sweeps, check
         else:
             bad, last_failure = mid, check
-    if good == 0.0:
-        return 0.0, good_sweeps, last_failure
+    if good_check is None:
+        return bad, sweeps, last_failure
     return good, good_sweeps, good_check

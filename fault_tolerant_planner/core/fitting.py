@@ -1,4 +1,5 @@
-"""Coefficient function c_k(t) fitted to the sampled optimal constants (Section 3.3, eq. 31-37).
+"""
+Coefficient function c_k(t) fitted to the sampled optimal constants (Section 3.3, eq. 31-37).
 
 The polynomial of eq. (31), c(t) = sum_i a_i t^i of order s, is fitted by least squares under
 the boundary conditions c(t_0) = c(t_e) = 0 of eq. (32). The constraint is built in: with
@@ -20,15 +21,15 @@ Samples whose optimum is c = 0 (nothing feasible) are left out of the fit, as in
 
 from dataclasses import dataclass, field
 
+from fault_tolerant_planner.core.sampling import SampleSet
 import numpy as np
 from numpy.polynomial import Polynomial
-
-from fault_tolerant_planner.core.sampling import SampleSet
 
 
 @dataclass(frozen=True)
 class CoefficientFunction:
-    """c_k(t): a polynomial in t between two segment points, zero outside (eq. 37).
+    """
+    c_k(t): a polynomial in t between two segment points, zero outside (eq. 37).
 
     :ivar coefficients: a_0..a_s of eq. (31), ascending powers of t (t in s),
         c in rad^2/(m^3 s).
@@ -45,13 +46,14 @@ class CoefficientFunction:
         return np.where(inside, Polynomial(self.coefficients)(t), 0.0)
 
     def polynomial(self, t: np.ndarray | float) -> np.ndarray:
-        """The fitted polynomial c(t) of eq. (34) without the segment cut."""
+        """Return the fitted polynomial c(t) of eq. (34) without the segment cut."""
         return Polynomial(self.coefficients)(np.asarray(t, dtype=float))
 
 
 @dataclass(frozen=True)
 class Fit:
-    """Outcome of the fit.
+    """
+    Outcome of the fit.
 
     :ivar function: the fitted c_k(t).
     :ivar order: polynomial order s used.
@@ -73,7 +75,8 @@ class Fit:
 
 def fit_boundary_polynomial(t: np.ndarray, c: np.ndarray, order: int, t0: float, te: float
                             ) -> np.ndarray:
-    """Least-squares polynomial of ``order`` through (t, c) with p(t0) = p(te) = 0.
+    """
+    Least-squares polynomial of ``order`` through (t, c) with p(t0) = p(te) = 0.
 
     :param t: sample times, shape (m,), s.  :param c: values, shape (m,).
     :return: ascending monomial coefficients in t, shape (order + 1,).

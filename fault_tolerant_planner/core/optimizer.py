@@ -1,4 +1,5 @@
-"""Optimal constant c for a lock at a known time (Section 3.2, steps a-e).
+"""
+Optimal constant c for a lock at a known time (Section 3.2, steps a-e).
 
 The search is over a signed grid of c (rad^2/(m^3 s)); nothing in the method requires c >= 0,
 and the paper's numeric values of c are not in the units of its own eq. (18), so they do not
@@ -14,19 +15,19 @@ optimum's grid neighbours, kept only if its run is feasible and its jump smaller
 
 from dataclasses import dataclass
 
-import numpy as np
-from scipy.optimize import minimize_scalar
-
 from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.feasibility import (
     check_after_lock, lock_candidates, prelock_runs)
 from fault_tolerant_planner.core.joint_lock import healthy_mask
 from fault_tolerant_planner.core.path import TaskPath
+import numpy as np
+from scipy.optimize import minimize_scalar
 
 
 @dataclass(frozen=True)
 class ConstantCResult:
-    """Outcome of the search for one lock step.
+    """
+    Outcome of the search for one lock step.
 
     :ivar c: optimal c, rad^2/(m^3 s) (0 when nothing is feasible, see ``success``).
     :ivar jump: velocity jump at the lock with that c, shape (n,), rad/s.
@@ -86,7 +87,8 @@ def evaluate_grid(model: ArmModel, path: TaskPath, q0: np.ndarray, locked: tuple
 def optimize_constant_c(model: ArmModel, path: TaskPath, q0: np.ndarray,
                         locked: tuple[int, ...], lock_step: int, c_grid: np.ndarray,
                         threshold: np.ndarray, *, refine: bool = True) -> ConstantCResult:
-    """Find the c minimising the jump at a lock at step ``lock_step`` (Section 3.2).
+    """
+    Find the c minimising the jump at a lock at step ``lock_step`` (Section 3.2).
 
     :param q0: start configuration, shape (n,), rad.
     :param locked: indices of the joints that lock.

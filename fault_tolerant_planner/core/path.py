@@ -1,4 +1,5 @@
-"""Straight-line task-space path with a trapezoidal speed profile and parabolic blends.
+"""
+Straight-line task-space path with a trapezoidal speed profile and parabolic blends.
 
 The path length L is covered in the task time T; the speed ramps up with constant acceleration
 over the blend time t_a, cruises at v = L / (T - t_a) and ramps down over the last t_a:
@@ -13,14 +14,14 @@ Delta t = 0.05 s.
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from fault_tolerant_planner.core.errors import ConfigError
+import numpy as np
 
 
 @dataclass(frozen=True)
 class TaskPath:
-    """A sampled task-space path; step s is at time t_s = s * dt, s = 0..N.
+    """
+    A sampled task-space path; step s is at time t_s = s * dt, s = 0..N.
 
     :ivar times: t_s, shape (N + 1,), s.
     :ivar position: desired end-effector position x_d(t_s), shape (N + 1, 3), m.
@@ -39,7 +40,8 @@ class TaskPath:
     blend: float
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """Desired position (m) and velocity (m/s) at any time t (s), shape (3,) each.
+        """
+        Desired position (m) and velocity (m/s) at any time t (s), shape (3,) each.
 
         Before 0 the path is at its start, after T at its target, at rest.
         """
@@ -52,7 +54,7 @@ class TaskPath:
 
     @property
     def n_steps(self) -> int:
-        """Number of control intervals N = T / dt."""
+        """Return the number of control intervals N = T / dt."""
         return len(self.times) - 1
 
     @property
@@ -77,7 +79,8 @@ def trapezoidal_profile(t: np.ndarray, length: float, duration: float, blend: fl
 
 def straight_line_path(start: np.ndarray, target: np.ndarray, *, duration: float,
                        blend: float, dt: float) -> TaskPath:
-    """Sample the straight line from ``start`` to ``target`` (shape (3,), m).
+    """
+    Sample the straight line from ``start`` to ``target`` (shape (3,), m).
 
     :param duration: task time T, s; must be a whole number of control intervals.
     :param blend: blend (acceleration) time t_a, s, 0 < t_a <= T / 2.

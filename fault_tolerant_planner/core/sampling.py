@@ -1,4 +1,5 @@
-"""A-priori failure information: the optimal constant c at m sampled lock times (Section 3.3).
+"""
+A-priori failure information: the optimal constant c at m sampled lock times (Section 3.3).
 
 All G grid values of c are run lock-free once (:func:`prelock_runs`); the jump of every (c, f)
 pair then costs one batched evaluation. The optimum at each f is the feasible pair with the
@@ -13,19 +14,19 @@ the next few bisection steps may need, so about log2(G) / 3 rounds suffice (see
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.feasibility import (
     check_after_lock, lock_candidates, prelock_runs)
 from fault_tolerant_planner.core.joint_lock import healthy_mask
 from fault_tolerant_planner.core.optimizer import contiguous_run
 from fault_tolerant_planner.core.path import TaskPath
+import numpy as np
 
 
 @dataclass(frozen=True)
 class SampleSet:
-    """Optimal c at each sampled lock time.
+    """
+    Optimal c at each sampled lock time.
 
     :ivar times: t_f, shape (m,), s.  :ivar lock_steps: f, shape (m,).
     :ivar c: optimal c (0 where nothing is feasible), shape (m,), rad^2/(m^3 s).
@@ -114,7 +115,8 @@ def sample_optimal_c(model: ArmModel, path: TaskPath, q0: np.ndarray, locked: tu
 
 def _search(prelock_ok: np.ndarray, jump_norm: np.ndarray, check, batch_per_round: int
             ) -> tuple[np.ndarray, np.ndarray]:
-    """Optimum and feasible interval ends at each lock step, checking pairs in batched rounds.
+    """
+    Optimum and feasible interval ends at each lock step, checking pairs in batched rounds.
 
     Per lock step the candidates are checked in order of increasing jump, ``batch_per_round``
     at a time, until one is feasible; then each end of its feasible grid interval is found by

@@ -1,4 +1,5 @@
-"""A planning scenario: arm, start configuration, straight-line task, lock and search settings.
+"""
+A planning scenario: arm, start configuration, straight-line task, lock and search settings.
 
 Loaded from YAML (see ``config/scenario_4_2.yaml``). Angles of the start configuration are given
 with their unit in the key (``start_configuration_deg`` or ``start_configuration_rad``); every
@@ -16,14 +17,13 @@ import hashlib
 import json
 from pathlib import Path
 
-import numpy as np
-
 from fault_tolerant_planner.core.arm_model import ArmModel, load_arm_model
 from fault_tolerant_planner.core.config_fields import (
     as_float, as_vector, load_yaml_mapping, require)
 from fault_tolerant_planner.core.errors import ConfigError, InfeasibleScenarioError
 from fault_tolerant_planner.core.kinematics import forward_kinematics
 from fault_tolerant_planner.core.path import straight_line_path, TaskPath
+import numpy as np
 
 
 @dataclass(frozen=True)
@@ -35,7 +35,7 @@ class CSearch:
     step: float
 
     def grid(self) -> np.ndarray:
-        """The grid values, always including 0 when 0 is in range, shape (G,)."""
+        """Return the grid values, always including 0 when 0 is in range, shape (G,)."""
         count = int(np.floor((self.maximum - self.minimum) / self.step + 1e-9)) + 1
         values = self.minimum + self.step * np.arange(count)
         if self.minimum <= 0.0 <= self.maximum:
@@ -54,7 +54,8 @@ class Sampling:
 
 @dataclass(frozen=True)
 class Scenario:
-    """Everything a run needs besides c.
+    """
+    Everything a run needs besides c.
 
     :ivar start_configuration: q_0, shape (n,), rad.
     :ivar target_position: end point of the line, shape (3,), m.
@@ -87,7 +88,7 @@ class Scenario:
         return int(round(self.lock_time / self.control_interval))
 
     def path(self) -> TaskPath:
-        """The sampled straight-line task path from the start's end-effector position."""
+        """Return the sampled straight-line task path from the start's end-effector point."""
         start = forward_kinematics(self.arm, self.start_configuration)
         return straight_line_path(start, self.target_position, duration=self.duration,
                                   blend=self.blend_time, dt=self.control_interval)
@@ -116,7 +117,8 @@ def _start_configuration(data: dict, n: int, source: str) -> np.ndarray:
 
 def scenario_from_dict(data: dict, *, base_dir: Path, source: str = '<scenario>',
                        arm: ArmModel | None = None, check_task: bool = True) -> Scenario:
-    """Build a :class:`Scenario` from a parsed mapping; ``arm`` overrides the ``arm`` file.
+    """
+    Build a :class:`Scenario` from a parsed mapping; ``arm`` overrides the ``arm`` file.
 
     :param check_task: reject a task no c(t) can fix (:func:`check_task_feasible`); False
         only to study such a task.
@@ -189,13 +191,14 @@ def scenario_from_dict(data: dict, *, base_dir: Path, source: str = '<scenario>'
 
 
 def check_task_feasible(scenario: Scenario, *, source: str | None = None) -> None:
-    """Reject a task no c(t) can fix: target out of reach, c = 0 lock-free run over a limit.
+    """
+    Reject a task no c(t) can fix: target out of reach, c = 0 lock-free run over a limit.
 
     :raises InfeasibleScenarioError: naming the field (``target_position`` for reach and
         singularity, ``path`` for a limit of the c = 0 run) and what breaks, where, by how
         much.
     """
-    from fault_tolerant_planner.core.feasibility import check_run
+    from fault_tolerant_planner.core.verification import check_run
     from fault_tolerant_planner.core.trajectory import simulate
     arm = scenario.arm
     reach = arm.reach
@@ -226,7 +229,8 @@ def _positive_int(value: object, field: str, source: str) -> int:
 
 def load_scenario(path: str | Path, *, arm: ArmModel | None = None,
                   check_task: bool = True) -> Scenario:
-    """Load a scenario YAML file; its ``arm`` path is relative to the file.
+    """
+    Load a scenario YAML file; its ``arm`` path is relative to the file.
 
     :param check_task: see :func:`scenario_from_dict`.
     """

@@ -1,4 +1,5 @@
-"""Open-loop resolved-rate runs with Euler integration (eq. 18, 19, 29), batched.
+"""
+Open-loop resolved-rate runs with Euler integration (eq. 18, 19, 29), batched.
 
 Step s is at t_s = s dt, s = 0..N. The command computed from the configuration q_s is the
 joint velocity of the next interval (eq. 18 writes it qd(t + dt)):
@@ -20,16 +21,16 @@ command is the hold, zero. Constant c makes the pre-lock part independent of t_f
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.path import TaskPath
 from fault_tolerant_planner.core.resolved_rate import (
     rate_terms_batch_last, rate_terms_single)
+import numpy as np
 
 
 def constant_table(c: np.ndarray | float, path: TaskPath) -> np.ndarray:
-    """Per-step coefficients of B constant-c runs, shape (B, N + 1), rad^2/(m^3 s).
+    """
+    Per-step coefficients of B constant-c runs, shape (B, N + 1), rad^2/(m^3 s).
 
     :param c: one constant per run, shape (B,) or scalar. Column N (the hold) is 0.
     """
@@ -40,7 +41,8 @@ def constant_table(c: np.ndarray | float, path: TaskPath) -> np.ndarray:
 
 
 def function_table(c_of_t: np.ndarray, path: TaskPath) -> np.ndarray:
-    """Per-step coefficients of one run with c = c(t_s), shape (1, N + 1); column N is 0.
+    """
+    Per-step coefficients of one run with c = c(t_s), shape (1, N + 1); column N is 0.
 
     :param c_of_t: c(t_s) for s = 0..N, shape (N + 1,), rad^2/(m^3 s).
     """
@@ -54,7 +56,8 @@ def function_table(c_of_t: np.ndarray, path: TaskPath) -> np.ndarray:
 
 @dataclass(frozen=True)
 class HealthyRuns:
-    """B lock-free runs of the whole task.
+    """
+    B lock-free runs of the whole task.
 
     :ivar q: q_s, shape (B, N + 1, n), rad.
     :ivar qd: qd_s, shape (B, N + 1, n), rad/s; qd_0 = 0.
@@ -68,7 +71,8 @@ class HealthyRuns:
 
 def _terms(model: ArmModel, q: np.ndarray, xd: np.ndarray, healthy: np.ndarray
            ) -> tuple[np.ndarray, ...]:
-    """Evaluate the rate terms at q (shape (n, B), batch last) and xd (shape (3, B) or (3, 1)).
+    """
+    Evaluate the rate terms at q (shape (n, B), batch last) and xd (shape (3, B) or (3, 1)).
 
     :return: task and null (n, B), w (B,), p_e (3, B); the same numbers as
         :func:`resolved_rate.rate_terms`.
@@ -83,7 +87,8 @@ def _terms(model: ArmModel, q: np.ndarray, xd: np.ndarray, healthy: np.ndarray
 
 def healthy_runs(model: ArmModel, path: TaskPath, q0: np.ndarray, c_table: np.ndarray,
                  *, last_step: int | None = None) -> HealthyRuns:
-    """Run the task with every joint healthy.
+    """
+    Run the task with every joint healthy.
 
     :param q0: start configuration, shape (n,) or (B, n), rad.
     :param c_table: coefficient per step, shape (B, N + 1) (see :func:`constant_table`).
@@ -114,7 +119,8 @@ def healthy_runs(model: ArmModel, path: TaskPath, q0: np.ndarray, c_table: np.nd
 
 @dataclass(frozen=True)
 class LockedRuns:
-    """B runs continued from a lock step to the end of the task.
+    """
+    B runs continued from a lock step to the end of the task.
 
     :ivar lock_command: first reduced command ~qd_{f+1}, shape (B, n), rad/s.
     :ivar max_deviation: max_s |p_e(q_s) - x_d(t_s)| per axis over s = f+1..N, shape (B, 3), m.
@@ -140,7 +146,8 @@ class LockedRuns:
 def locked_runs(model: ArmModel, path: TaskPath, q_lock: np.ndarray, lock_step: np.ndarray,
                 healthy: np.ndarray, c_table: np.ndarray, *, record: bool = False
                 ) -> LockedRuns:
-    """Continue runs with the reduced Jacobian from their lock steps to the end.
+    """
+    Continue runs with the reduced Jacobian from their lock steps to the end.
 
     Runs are processed in order of lock step, so at loop iteration j only those with
     f + j <= N are evaluated (a prefix of the sorted batch).

@@ -1,4 +1,5 @@
-"""Verification sweep (Section 4.4): a lock at every control interval with a given c_k(t).
+"""
+Verification sweep (Section 4.4): a lock at every control interval with a given c_k(t).
 
 With c depending on t only, the lock-free run is the same for every lock time, so one run and
 one batched continuation of all N lock steps give every jump.
@@ -6,17 +7,17 @@ one batched continuation of all N lock steps give every jump.
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.joint_lock import healthy_mask
 from fault_tolerant_planner.core.path import TaskPath
 from fault_tolerant_planner.core.simulation import function_table, healthy_runs, locked_runs
+import numpy as np
 
 
 @dataclass(frozen=True)
 class SweepResult:
-    """Jumps of a lock at each step f = 1..N.
+    """
+    Jumps of a lock at each step f = 1..N.
 
     :ivar times: t_f, shape (N,), s.
     :ivar jump: ~qd_{f+1} - qd_f, shape (N, n), rad/s.

@@ -2,19 +2,19 @@
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.joint_lock import healthy_mask
 from fault_tolerant_planner.core.kinematics import forward_kinematics
 from fault_tolerant_planner.core.path import TaskPath
 from fault_tolerant_planner.core.simulation import (
     constant_table, function_table, healthy_runs, locked_runs)
+import numpy as np
 
 
 @dataclass(frozen=True)
 class Trajectory:
-    """A recorded run; step s is at t_s = s dt, s = 0..N.
+    """
+    A recorded run; step s is at t_s = s dt, s = 0..N.
 
     :ivar times: t_s, shape (N + 1,), s.
     :ivar q: q_s, shape (N + 1, n), rad.
@@ -69,7 +69,8 @@ class Trajectory:
 
 def simulate(model: ArmModel, path: TaskPath, q0: np.ndarray, c: float | np.ndarray = 0.0,
              *, locked: tuple[int, ...] = (), lock_step: int | None = None) -> Trajectory:
-    """Run the compensated resolved-rate law over the whole task (eq. 18-19, 29).
+    """
+    Run the compensated resolved-rate law over the whole task (eq. 18-19, 29).
 
     :param q0: start configuration, shape (n,), rad.
     :param c: a constant, or a per-step table of shape (N + 1,), rad^2/(m^3 s).
@@ -97,7 +98,8 @@ def simulate(model: ArmModel, path: TaskPath, q0: np.ndarray, c: float | np.ndar
 
 @dataclass(frozen=True)
 class LimitReport:
-    """Joint limits of eq. (12) against a run.
+    """
+    Joint limits of eq. (12) against a run.
 
     :ivar max_speed: max_s |qd_j|, shape (n,), rad/s.
     :ivar max_acceleration: max_s |qd_{s+1} - qd_s| / dt, shape (n,), rad/s^2, over the

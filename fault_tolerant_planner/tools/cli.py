@@ -1,4 +1,5 @@
-"""ftplanner: offline planning, reproduction of the paper, closed-loop runs and their review.
+"""
+ftplanner: offline planning, reproduction of the paper, closed-loop runs and their review.
 
 Subcommands: ``precompute`` (make c_k(t) and write the file the planner node loads),
 ``reproduce`` (the paper's Sections 4.2-4.4 side by side with its values), ``report`` (the
@@ -112,7 +113,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     import numpy as np
 
     from fault_tolerant_planner.core.coefficient_file import load_coefficient_file
-    from fault_tolerant_planner.core.feasibility import check_run
+    from fault_tolerant_planner.core.verification import check_run
     from fault_tolerant_planner.core.trajectory import simulate
     scenario = _load_scenario(args.scenario)
     path = scenario.path()
@@ -181,7 +182,7 @@ def write_trajectory_csv(path: str | Path, run) -> None:
 
 
 def run_demo(args: argparse.Namespace) -> int:
-    """The closed loop with a lock, recorded to MCAP."""
+    """Run the closed loop with a lock, recorded to MCAP."""
     from datetime import datetime, timezone
 
     from fault_tolerant_planner.tools.demo import DemoOptions, format_summary, run_demo
@@ -200,7 +201,7 @@ def run_demo(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The ``ftplanner`` argument parser."""
+    """Return the ``ftplanner`` argument parser."""
     parser = _Parser(prog='ftplanner', description=__doc__,
                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest='command', required=True, parser_class=_Parser)

@@ -1,4 +1,5 @@
-"""The offline pipeline on a scenario: known-t_f search, sampling, fit, sweep, precompute.
+"""
+The offline pipeline on a scenario: known-t_f search, sampling, fit, sweep, precompute.
 
 :func:`precompute` makes a c(t) file (the paper's method or the direct one), checks it and
 writes it only if it passes; ``ftplanner precompute`` is a thin shell over it.
@@ -9,13 +10,10 @@ from dataclasses import dataclass, field, replace
 from enum import Enum
 from pathlib import Path
 
-import numpy as np
-
 from fault_tolerant_planner.core.coefficient_file import (
     ANY_JOINT, coefficient_file_data, direct_file_data, write_coefficient_file)
 from fault_tolerant_planner.core.direct_fit import DirectFit, fit_direct
 from fault_tolerant_planner.core.errors import PlannerError
-from fault_tolerant_planner.core.feasibility import check_coefficient
 from fault_tolerant_planner.core.fitting import Fit, fit_coefficient_function
 from fault_tolerant_planner.core.kinematics import position_jacobian
 from fault_tolerant_planner.core.optimizer import ConstantCResult, optimize_constant_c
@@ -23,6 +21,8 @@ from fault_tolerant_planner.core.sampling import sample_lock_steps, sample_optim
 from fault_tolerant_planner.core.scenario import Scenario
 from fault_tolerant_planner.core.sweep import lock_sweep, SweepResult
 from fault_tolerant_planner.core.trajectory import simulate, Trajectory
+from fault_tolerant_planner.core.verification import check_coefficient
+import numpy as np
 
 Progress = Callable[[str, float], None]
 
@@ -65,7 +65,8 @@ class NoFit(PlannerError, ValueError):
 
 
 def unknown_lock(scenario: Scenario, *, progress: Progress = _silent) -> UnknownLock:
-    """Sample the optimal c at m lock times, fit c_k(t), and verify it at every step.
+    """
+    Sample the optimal c at m lock times, fit c_k(t), and verify it at every step.
 
     :raises NoFit: no sample to fit (it carries the samples, whose ``reason`` says why).
     """
@@ -91,7 +92,8 @@ def unknown_lock(scenario: Scenario, *, progress: Progress = _silent) -> Unknown
 
 
 def recoverable_joints(scenario: Scenario) -> tuple[list[int], dict[int, str]]:
-    """Joints whose uncompensated lock passes every check, and why each other one does not.
+    """
+    Joints whose uncompensated lock passes every check, and why each other one does not.
 
     A lock that already breaks eq. (12) or drives the end-effector beyond l with c = 0 (an
     elbow joint of this arm) is one no choice of c(t) can be trusted to rescue; an
@@ -132,7 +134,8 @@ class Status(Enum):
 
 @dataclass(frozen=True)
 class PrecomputeResult:
-    """What :func:`precompute` made, whether it may be used, and why not.
+    """
+    What :func:`precompute` made, whether it may be used, and why not.
 
     :ivar status: see :class:`Status`.  :ivar reason: one line, ``''`` when OK.
     :ivar method: ``'paper'`` or ``'direct'``.  :ivar joint: the joint asked for, or ``any``.
@@ -158,7 +161,7 @@ class PrecomputeResult:
 
     @property
     def success(self) -> bool:
-        """The c(t) passed every check and beats c = 0."""
+        """Tell whether the c(t) passed every check and beats c = 0."""
         return self.status is Status.OK
 
 
@@ -166,7 +169,8 @@ def precompute(scenario: Scenario, *, joint: str | None = None, method: str = 'p
                degree: int = 6, objective: str = 'mean',
                weights: dict[str, float] | None = None, out: str | Path | None = None,
                allow_no_gain: bool = False, progress: Progress = _silent) -> PrecomputeResult:
-    """Make c(t) for a lock of ``joint``, check it, and write it to ``out`` if it passes.
+    """
+    Make c(t) for a lock of ``joint``, check it, and write it to ``out`` if it passes.
 
     The c(t) is checked at every control tick and for a lock at every step 1..N of each
     joint it is made for (:func:`feasibility.check_coefficient`: joint speed and acceleration
@@ -242,7 +246,8 @@ MIN_GAIN = 1e-3   # c(t) must beat c = 0 on its objective by at least 0.1 %
 
 
 def _gain_failure(before: dict, after: dict, weights: dict, objective: str) -> str:
-    """Why c(t) does not beat c = 0 on its objective by :data:`MIN_GAIN`, or ``''``.
+    """
+    Why c(t) does not beat c = 0 on its objective by :data:`MIN_GAIN`, or ``''``.
 
     :param before: {joint name: SweepResult with c = 0}; :param after: with c(t).
     """

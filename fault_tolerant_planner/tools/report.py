@@ -1,4 +1,5 @@
-"""``ftplanner report``: beyond the paper, side by side with the paper's method.
+"""
+``ftplanner report``: beyond the paper, side by side with the paper's method.
 
 1. c(t) optimised directly for eq. (30) against the paper's sample-then-fit c_k(t): average and
    max jump over every lock time, reductions, the largest step change of qd in a lock-free run
@@ -11,13 +12,12 @@
 4. Drift: max end-effector deviation with and without task-space feedback, and the jump kept.
 """
 
-import numpy as np
-
 from fault_tolerant_planner.core.coefficient_file import ANY_JOINT
 from fault_tolerant_planner.core.delayed_lock import simulate_loop
 from fault_tolerant_planner.core.feedback import DEFAULT_GAIN
 from fault_tolerant_planner.core.scenario import Scenario
 from fault_tolerant_planner.tools.pipeline import direct_lock, precompute, unknown_lock
+import numpy as np
 
 DELAYS = (0, 1, 2, 3, 5)               # control intervals
 LOCK_TIMES = (2.0, 4.0, 6.0, 8.0, 10.0)  # s, for the delay and feedback figures
@@ -99,7 +99,7 @@ def beyond_the_paper(scenario: Scenario) -> dict:
 
 
 def format_report(figures: dict) -> str:
-    """The aligned text report of :func:`beyond_the_paper`."""
+    """Return the aligned text report of :func:`beyond_the_paper`."""
     m = figures['methods']
     lines = [f'1. c(t) for a lock of {m["lock_joint"]} at an unknown time (every control '
              'interval); rad/s, m',

@@ -1,11 +1,10 @@
 """``ftplanner reproduce``: the paper's Sections 4.2-4.4, side by side with its values."""
 
-import numpy as np
-
 from fault_tolerant_planner.core.scenario import load_scenario
 from fault_tolerant_planner.core.trajectory import simulate
 from fault_tolerant_planner.paths import config_file
 from fault_tolerant_planner.tools.pipeline import known_lock, unknown_lock
+import numpy as np
 
 # Table 3 of the paper (rad/s, rad/s^2) and the figures quoted in Sections 4.2-4.4.
 PAPER_TABLE_3 = {
@@ -79,7 +78,7 @@ def _reduction(before: np.ndarray, after: np.ndarray) -> list[float | None]:
 
 
 def format_report(figures: dict) -> str:
-    """The aligned text report of :func:`reproduce`."""
+    """Return the aligned text report of :func:`reproduce`."""
     s42, s44 = figures['section_4_2'], figures['section_4_4']
     paper = figures['paper']['table_3']
     lines = [
