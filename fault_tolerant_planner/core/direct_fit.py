@@ -185,7 +185,7 @@ def _solve_surrogate(constants: np.ndarray, matrices: np.ndarray, joint_weights:
 def fit_direct(model: ArmModel, path: TaskPath, q0: np.ndarray, joints: list[int], *,
                joint_weights: np.ndarray | None = None, degree: int = 6,
                threshold: np.ndarray | None = None, iterations: int | None = None,
-               objective: str = 'mean') -> DirectFit:
+               objective: str = 'mean', uncompensated: dict | None = None) -> DirectFit:
     """
     Optimise c(t) for the mean (or worst) jump over every lock step of ``joints``.
 
@@ -196,13 +196,16 @@ def fit_direct(model: ArmModel, path: TaskPath, q0: np.ndarray, joints: list[int
         result is not ``converged`` if b has not settled by then.
     :param degree: Bernstein degree p.
     :param threshold: l of eq. (26), shape (3,), m; None: no checks (and no shrink).
+    :param uncompensated: {joint: SweepResult with c = 0} if already at hand.
     """
     if objective not in ('mean', 'max'):
         raise ValueError(f"objective must be 'mean' or 'max', got {objective!r}")
     worst = objective == 'max'
     iterations = MAX_ITERATIONS if iterations is None else iterations
     zero = np.zeros(path.n_steps + 1)
-    uncompensated = {k: lock_sweep(model, path, q0, zero, (k,)) for k in joints}
+    known = uncompensated or {}
+    uncompensated = {k: known[k] if k in known else lock_sweep(model, path, q0, zero, (k,))
+                     for k in joints}
     if joint_weights is None:
         joint_weights = np.array([1.0 / max(uncompensated[k].average_jump, 1e-12)
                                   for k in joints])

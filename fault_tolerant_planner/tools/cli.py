@@ -6,6 +6,10 @@ Subcommands: ``precompute`` (make c_k(t) and write the file the planner node loa
 extensions beyond the paper), ``simulate`` (one run as CSV), ``demo`` (the ROS nodes in closed
 loop with a lock, recorded to MCAP) and ``review`` (a recording read back). Units: s, rad,
 rad/s, m; c in rad^2/(m^3 s).
+
+Exit codes: 0 done; 2 a bad argument or file; 3 infeasible (no c(t) passes the checks of
+``precompute``, or a scenario no c(t) can fix); 4 no gain (the c(t) does not beat c = 0);
+5 the direct method did not converge. Each failure is one line on stderr.
 """
 
 import argparse

@@ -91,36 +91,39 @@ def unknown_lock(scenario: Scenario, *, progress: Progress = _silent) -> Unknown
     return UnknownLock(samples=samples, fit=fit, sweep_before=before, sweep_after=after)
 
 
-def recoverable_joints(scenario: Scenario) -> tuple[list[int], dict[int, str]]:
+def recoverable_joints(scenario: Scenario) -> tuple[list[int], dict[int, str], dict]:
     """
-    Joints whose uncompensated lock passes every check, and why each other one does not.
+    Find the joints whose uncompensated lock passes every check, and why each other does not.
 
     A lock that already breaks eq. (12) or drives the end-effector beyond l with c = 0 (an
     elbow joint of this arm) is one no choice of c(t) can be trusted to rescue; an
     unknown-joint c(t) leaves it out.
 
-    :return: indices of the recoverable joints, and {index: one-line reason} of the others.
+    :return: indices of the recoverable joints, {index: one-line reason} of the others, and
+        {index: SweepResult with c = 0} of every joint.
     """
     path = scenario.path()
     zero = np.zeros(path.n_steps + 1)
-    good, bad = [], {}
+    good, bad, sweeps = [], {}, {}
     for k in range(scenario.arm.n_joints):
-        sweep = lock_sweep(scenario.arm, path, scenario.start_configuration, zero, (k,))
+        sweeps[k] = lock_sweep(scenario.arm, path, scenario.start_configuration, zero, (k,))
         check = check_coefficient(scenario.arm, path, scenario.start_configuration,
-                                  {k: sweep}, scenario.position_threshold)
+                                  {k: sweeps[k]}, scenario.position_threshold)
         if check.ok:
             good.append(k)
         else:
             bad[k] = check.reason
-    return good, bad
+    return good, bad, sweeps
 
 
 def direct_lock(scenario: Scenario, joints: list[int], *, weights: np.ndarray | None = None,
-                degree: int = 6, objective: str = 'mean') -> DirectFit:
-    """c(t) optimised directly for the mean (or worst) jump over every lock time."""
+                degree: int = 6, objective: str = 'mean',
+                uncompensated: dict | None = None) -> DirectFit:
+    """Optimise c(t) directly for the mean (or worst) jump over every lock time, checked."""
     return fit_direct(scenario.arm, scenario.path(), scenario.start_configuration, joints,
                       joint_weights=weights, degree=degree,
-                      threshold=scenario.position_threshold, objective=objective)
+                      threshold=scenario.position_threshold, objective=objective,
+                      uncompensated=uncompensated)
 
 
 class Status(Enum):
@@ -317,13 +320,13 @@ def _precompute_direct(scenario: Scenario, joint: str, *, degree: int, objective
     names = scenario.arm.joint_names
     left_out = {}
     if joint == ANY_JOINT:
-        joints, bad = recoverable_joints(scenario)
+        joints, bad, zero_sweeps = recoverable_joints(scenario)
         left_out = {names[k]: reason for k, reason in bad.items()}
         if not joints:
             return PrecomputeResult(Status.INFEASIBLE, 'no joint whose lock passes the checks '
                                     'with c = 0', 'direct', joint, joints_left_out=left_out)
     else:
-        joints = [scenario.arm.joint_index(joint)]
+        joints, zero_sweeps = [scenario.arm.joint_index(joint)], None
     considered = [names[k] for k in joints]
     if weights is not None:
         unknown = sorted(set(weights) - set(considered))
@@ -331,7 +334,8 @@ def _precompute_direct(scenario: Scenario, joint: str, *, degree: int, objective
             raise PlannerError(f'weights: {unknown} not among the joints considered '
                                f'{considered}')
         weights = np.array([float(weights.get(name, 0.0)) for name in considered])
-    fit = direct_lock(scenario, joints, weights=weights, degree=degree, objective=objective)
+    fit = direct_lock(scenario, joints, weights=weights, degree=degree, objective=objective,
+                      uncompensated=zero_sweeps)
     figures = {names[k]: _figures(fit.uncompensated[k], fit.sweeps[k]) for k in joints}
     passed = fit.check is not None and fit.check.ok
     verification = {name: {**row, 'checks_passed': passed,
