@@ -28,7 +28,7 @@ result says which iteration failed and why. The best exact iterate is kept (the 
 can overshoot).
 
 The result is then checked at every control tick with the exact sweeps
-(:func:`feasibility.check_coefficient`: eq. 12 for the lock-free run and every locked run,
+(:func:`verification.check_coefficient`: eq. 12 for the lock-free run and every locked run,
 the position threshold of eq. 26). If it fails and c = 0 passes, b is shrunk towards 0 by
 bisection on the factor (8 halvings, the largest passing factor kept); if c = 0 fails as
 well, no shrink can be trusted to help and the result is a failure naming the breach.

@@ -176,7 +176,7 @@ def precompute(scenario: Scenario, *, joint: str | None = None, method: str = 'p
     Make c(t) for a lock of ``joint``, check it, and write it to ``out`` if it passes.
 
     The c(t) is checked at every control tick and for a lock at every step 1..N of each
-    joint it is made for (:func:`feasibility.check_coefficient`: joint speed and acceleration
+    joint it is made for (:func:`verification.check_coefficient`: joint speed and acceleration
     of the lock-free and of each locked run, eq. 12; the position threshold, eq. 26; the step
     at every segment point) and must beat c = 0 on the objective it reports (the mean jump;
     with ``objective='max'`` the worst jump; for ``any`` the weighted mean or worst of the
