@@ -1,4 +1,5 @@
-"""Messages per second the recorder sustains in one process, against plain MCAP writing.
+"""
+Messages per second the recorder sustains in one process, against plain MCAP writing.
 
 Three figures for the same serialized 7-joint ``sensor_msgs/JointState`` messages on four
 topics:

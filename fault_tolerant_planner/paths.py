@@ -6,7 +6,7 @@ PACKAGE = 'fault_tolerant_planner'
 
 
 def config_dir() -> Path:
-    """The ``config`` folder: beside the sources if present, else ``share/<pkg>/config``."""
+    """Return ``config/``: beside the sources if present, else ``share/<pkg>/config``."""
     source_tree = Path(__file__).resolve().parent.parent / 'config'
     if source_tree.is_dir():
         return source_tree
@@ -15,7 +15,7 @@ def config_dir() -> Path:
 
 
 def config_file(name: str) -> Path:
-    """A file of the ``config`` folder, or a path given by the user unchanged."""
+    """Return a file of the ``config`` folder, or a path given by the user unchanged."""
     path = Path(name)
     if path.exists() or path.is_absolute() or len(path.parts) > 1:
         return path

@@ -7,17 +7,17 @@ import subprocess
 import sys
 import time
 
-from mcap.reader import make_reader
-from mcap_ros2.decoder import DecoderFactory
-import pytest
-from rosbags.highlevel import AnyReader
-import yaml
-
+from fault_tolerant_planner.core.errors import PlannerError
 from fault_tolerant_planner.recording import (
     BagWriter, DURATION_INFINITE_NS, get_message_definition, OfferedQos, RecordingError,
     serialize_qos_profiles)
 from fault_tolerant_planner.recording.bag_writer import LIBRARY
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+import pytest
 from ros_fixtures import cdr_string, child_env, read_bag, read_truncated_bag, wait_until
+from rosbags.highlevel import AnyReader
+import yaml
 
 T0_NS = 1_700_000_000_000_000_000
 LATCHED = OfferedQos(
@@ -198,6 +198,30 @@ def test_bad_paths_and_arguments_raise_recording_error(tmp_path):
             writer.write_message('/a', cdr_string('x'), log_time_ns=1.5)
         writer.write_message('/a', cdr_string('z'), log_time_ns=T0_NS)
     assert [m.data for m in read_bag(writer.mcap_path)] == [cdr_string('z')]
+
+
+def test_recording_error_is_a_planner_error():
+    """The bag writer's RecordingError is a PlannerError, and still a RuntimeError."""
+    assert issubclass(RecordingError, PlannerError)
+    assert issubclass(RecordingError, RuntimeError)
+
+
+def test_background_flush_reports_an_unexpected_error_and_goes_on(tmp_path, caplog):
+    """An error other than a write failure is logged and kept in last_error; flushing goes on."""
+    writer = BagWriter(tmp_path / 'bag', flush_period_s=0.02)
+    calls = []
+
+    def failing_flush():
+        calls.append(None)
+        if len(calls) == 1:
+            raise ValueError('unexpected')
+    writer.flush = failing_flush
+    with caplog.at_level('ERROR', logger='fault_tolerant_planner.recording.bag_writer'):
+        wait_until(lambda: len(calls) >= 2, timeout_s=5.0, what='a second background flush')
+    del writer.flush
+    writer.finish()
+    assert isinstance(writer.last_error, ValueError)
+    assert 'background flush' in caplog.text and 'unexpected' in caplog.text
 
 
 def test_unknown_type_is_recorded_without_definition(tmp_path):

@@ -1,27 +1,26 @@
-"""The core imports no ROS: neither rclpy nor any message package."""
+"""The core imports no ROS: neither rclpy nor any message or rosidl package."""
 
 import pkgutil
 import subprocess
 import sys
-from pathlib import Path
 
 import fault_tolerant_planner.core as core
 
-CORE = Path(core.__file__).parent
+# Modules whose presence in sys.modules means ROS was imported.
+ROS_PREFIXES = ('rclpy', 'rosidl', 'rpyutils', 'ament_index', 'builtin_interfaces',
+                'rcl_interfaces', 'launch')
 
 
 def test_core_modules_import_without_ros():
-    names = [f'fault_tolerant_planner.core.{m.name}' for m in pkgutil.iter_modules([str(CORE)])]
-    code = ('import sys\n' + ''.join(f'import {n}\n' for n in names)
-            + 'bad = [m for m in sys.modules if m.startswith("rclpy") or m.endswith("_msgs")'
-            ' or m.startswith("ament_index")]\nprint(",".join(bad))\n')
+    names = [f'fault_tolerant_planner.core.{m.name}' for m in pkgutil.iter_modules(core.__path__)]
+    code = (
+        'import sys\n'
+        + ''.join(f'import {name}\n' for name in names)
+        + f'prefixes = {ROS_PREFIXES!r}\n'
+        + 'bad = [m for m in sys.modules if m.split(".")[0].startswith(prefixes)'
+          ' or m.split(".")[0].endswith(("_msgs", "_srvs", "_interfaces"))]\n'
+        + 'print(",".join(sorted(bad)))\n')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          check=True)
-    assert out.stdout.strip() == ''
+    assert out.stdout.strip() == '', f'core imports ROS modules: {out.stdout.strip()}'
     assert len(names) >= 10
-
-
-def test_core_sources_mention_no_ros_import():
-    for source in CORE.glob('*.py'):
-        text = source.read_text()
-        assert 'import rclpy' not in text and '_msgs' not in text, source

@@ -1,10 +1,9 @@
 """The step-by-step closed-loop model: d = 0, K = 0 is the ordinary lock; delay and feedback."""
 
-import numpy as np
-
 from fault_tolerant_planner.core.delayed_lock import simulate_loop
 from fault_tolerant_planner.core.feedback import DEFAULT_GAIN
 from fault_tolerant_planner.core.trajectory import simulate
+import numpy as np
 
 
 def test_no_delay_no_feedback_is_the_ordinary_lock(scenario_43):

@@ -1,4 +1,5 @@
-"""Step-by-step model of the closed loop: a late switch and task-space feedback.
+"""
+Step-by-step model of the closed loop: a late switch and task-space feedback.
 
 The joint freezes at step f (t_f = f dt): from the command computed at q_f on, it does not
 move whatever it is commanded. The planner learns of it ``delay_steps`` later: until step
@@ -11,17 +12,17 @@ run of :func:`trajectory.simulate`. This is the paper's "time delay problem" mad
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.joint_lock import healthy_mask
 from fault_tolerant_planner.core.path import TaskPath
 from fault_tolerant_planner.core.resolved_rate import rate_terms
+import numpy as np
 
 
 @dataclass(frozen=True)
 class LoopRun:
-    """One run of the step-by-step model.
+    """
+    One run of the step-by-step model.
 
     :ivar times: t_s, shape (N + 1,), s.
     :ivar q: q_s, shape (N + 1, n), rad.
@@ -62,7 +63,8 @@ class LoopRun:
 def simulate_loop(model: ArmModel, path: TaskPath, q0: np.ndarray, c_of_t: np.ndarray, *,
                   locked: tuple[int, ...] = (), lock_step: int | None = None,
                   delay_steps: int = 0, gain: float = 0.0) -> LoopRun:
-    """Run the task one step at a time (eq. 18-19) with a late switch and feedback.
+    """
+    Run the task one step at a time (eq. 18-19) with a late switch and feedback.
 
     :param c_of_t: c at each step, shape (N + 1,), rad^2/(m^3 s).
     :param locked: joints that lock at ``lock_step``.

@@ -1,8 +1,13 @@
-"""Exceptions of the core."""
+"""
+The package's exception hierarchy, rooted in :class:`PlannerError`.
+
+Each layer derives its errors from it: :class:`ConfigError` here,
+``recording.bag_writer.RecordingError``, ``tools.log_reader.LogReadError``, ...
+"""
 
 
 class PlannerError(Exception):
-    """Base class of every error the core raises."""
+    """Base class of every error the package raises."""
 
 
 class ConfigError(PlannerError, ValueError):
@@ -14,10 +19,6 @@ class ConfigError(PlannerError, ValueError):
         self.source = source
         where = f'{source}: ' if source else ''
         super().__init__(f'{where}{field}: {problem}')
-
-
-class SingularityError(PlannerError):
-    """The (reduced) Jacobian lost rank, so the end-effector task cannot be followed."""
 
 
 class InfeasibleScenarioError(ConfigError):

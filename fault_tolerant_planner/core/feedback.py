@@ -1,4 +1,5 @@
-"""Drift-free tracking: resolved rate with task-space feedback (beyond the paper).
+"""
+Drift-free tracking: resolved rate with task-space feedback (beyond the paper).
 
 The paper integrates open loop (eq. 19) and accepts the drift. With the commanded task velocity
 

@@ -6,7 +6,8 @@ import numpy as np
 
 
 def healthy_mask(n_joints: int, locked: Iterable[int] = ()) -> np.ndarray:
-    """Boolean mask of the healthy joints, shape (n,).
+    """
+    Boolean mask of the healthy joints, shape (n,).
 
     :param n_joints: number of joints n.
     :param locked: indices (0-based) of the locked joints.
@@ -21,7 +22,8 @@ def healthy_mask(n_joints: int, locked: Iterable[int] = ()) -> np.ndarray:
 
 
 def reduced_jacobian(jacobian: np.ndarray, locked: Iterable[int]) -> np.ndarray:
-    """Reduced Jacobian ^kJ of eq. (2): the columns of the locked joints removed.
+    """
+    Reduced Jacobian ^kJ of eq. (2): the columns of the locked joints removed.
 
     :param jacobian: shape (..., r, n).
     :param locked: indices of the locked joints.
@@ -31,7 +33,8 @@ def reduced_jacobian(jacobian: np.ndarray, locked: Iterable[int]) -> np.ndarray:
 
 
 def pad_locked(reduced: np.ndarray, healthy: np.ndarray) -> np.ndarray:
-    """Zero-pad a vector over the healthy joints back to all n joints (eq. 13).
+    """
+    Zero-pad a vector over the healthy joints back to all n joints (eq. 13).
 
     :param reduced: shape (..., m) with m = healthy.sum().
     :param healthy: healthy-joint mask, shape (n,).

@@ -1,4 +1,5 @@
-"""Safety layer of the online command: damped least squares near singularities, limits.
+"""
+Safety layer of the online command: damped least squares near singularities, limits.
 
 * **Singular (reduced) Jacobian.** Below a threshold sigma_0 on the smallest singular value of
   the task Jacobian, the pseudoinverse is replaced by damped least squares (Nakamura and
@@ -23,7 +24,8 @@ TASK_DIMENSION = 3
 
 @dataclass(frozen=True)
 class SafetySettings:
-    """Thresholds of the safety layer.
+    """
+    Thresholds of the safety layer.
 
     :ivar singular_value_threshold: sigma_0, m/rad.
     :ivar max_damping: lambda_max, m/rad.
@@ -35,7 +37,8 @@ class SafetySettings:
 
 def damped_task_velocity(jacobian: np.ndarray, xd: np.ndarray, settings: SafetySettings
                          ) -> tuple[np.ndarray, float, float]:
-    """Damped least-squares joint velocity for the healthy columns.
+    """
+    Damped least-squares joint velocity for the healthy columns.
 
     :param jacobian: reduced position Jacobian, shape (3, m), m/rad.
     :param xd: desired end-effector velocity, shape (3,), m/s.
@@ -52,7 +55,8 @@ def damped_task_velocity(jacobian: np.ndarray, xd: np.ndarray, settings: SafetyS
 
 def limit_scale(velocity: np.ndarray, previous: np.ndarray, velocity_limit: np.ndarray,
                 step_limit: np.ndarray) -> float:
-    """Largest s in [0, 1] keeping s * velocity within the speed and step limits.
+    """
+    Largest s in [0, 1] keeping s * velocity within the speed and step limits.
 
     :param velocity: command, shape (n,), rad/s.  :param previous: last command, rad/s.
     :param velocity_limit: qd_max, shape (n,), rad/s.
@@ -77,7 +81,7 @@ def limit_scale(velocity: np.ndarray, previous: np.ndarray, velocity_limit: np.n
 
 
 def _least_violation(velocity, previous, step_limit, upper) -> float:
-    """The s in [0, upper] that minimises the largest step-limit excess."""
+    """Return the s in [0, upper] that minimises the largest step-limit excess."""
     candidates = np.linspace(0.0, upper, 201)
     excess = np.abs(candidates[:, None] * velocity - previous) - step_limit
     return float(candidates[np.argmin(excess.max(axis=1))])

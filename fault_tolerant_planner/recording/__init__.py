@@ -1,4 +1,5 @@
-"""Recording of ROS 2 topics to rosbag2 (Jazzy) MCAP bag folders, in pure Python.
+"""
+Recording of ROS 2 topics to rosbag2 (Jazzy) MCAP bag folders, in pure Python.
 
 :class:`BagWriter` writes ``<folder>/<folder name>_0.mcap`` and ``metadata.yaml`` the way
 rosbag2's MCAP storage plugin does; :mod:`.message_definitions` builds the ``ros2msg``

@@ -1,4 +1,5 @@
-"""Write a rosbag2 (Jazzy, metadata version 9) bag folder holding one MCAP file.
+"""
+Write a rosbag2 (Jazzy, metadata version 9) bag folder holding one MCAP file.
 
 The layout is that of rosbag2's ``rosbag2_storage_mcap`` plugin and ``SequentialWriter``:
 ``<folder>/<folder name>_0.mcap`` (profile ``ros2``; one ``ros2msg`` schema per type, named
@@ -25,20 +26,21 @@ from collections.abc import Mapping, Sequence
 import contextlib
 from dataclasses import dataclass
 import errno
+import logging
 import os
 import threading
 import time
 from typing import Callable
 
-from mcap.data_stream import RecordBuilder
-from mcap.records import DataEnd, Footer
-from mcap.writer import __version__ as mcap_version
-from mcap.writer import CompressionType, Writer
-
+from fault_tolerant_planner.core.errors import PlannerError
 from fault_tolerant_planner.recording.message_definitions import (
     get_message_definition, MessageDefinition)
 from fault_tolerant_planner.recording.rosbag2_yaml import (
     dump_yaml, INT64_MAX, is_int_in, OfferedQos, serialize_qos_profiles)
+from mcap.data_stream import RecordBuilder
+from mcap.records import DataEnd, Footer
+from mcap.writer import __version__ as mcap_version
+from mcap.writer import CompressionType, Writer
 
 PROFILE = 'ros2'
 LIBRARY = f'mcap-python {mcap_version}; fault_tolerant_planner recording'
@@ -53,7 +55,10 @@ _COMPRESSIONS = {
 }
 
 
-class RecordingError(RuntimeError):
+_LOG = logging.getLogger(__name__)
+
+
+class RecordingError(PlannerError, RuntimeError):
     """A bag cannot be created or written."""
 
 
@@ -62,11 +67,10 @@ def _reason(error: OSError) -> str:
 
 
 def _create_file(path: str, file_name: str) -> tuple[int, bool]:
-    """Create the bag folder, or check that it is empty, and the MCAP file in it.
+    """
+    Create the bag folder, or check that it is empty, and the MCAP file in it.
 
-    Returns:
-        The file descriptor of the MCAP file, and whether the folder was created.
-
+    :return: the file descriptor of the MCAP file, and whether the folder was created.
     """
     if os.path.exists(path) and not os.path.isdir(path):
         raise RecordingError(f'bag path {path} exists and is not a folder')
@@ -128,7 +132,8 @@ class _Topic:
 
 
 class BagWriter:
-    """Write messages, already CDR-serialized, to a rosbag2 MCAP bag folder.
+    """
+    Write messages, already CDR-serialized, to a rosbag2 MCAP bag folder.
 
     Use as a context manager or call ``finish()`` (idempotent). Methods are thread safe.
     Times are int nanoseconds since the Unix epoch. ``bag_path`` and ``mcap_path`` are the
@@ -146,23 +151,20 @@ class BagWriter:
         ros_distro: str | None = None,
         custom_data: Mapping[str, str] | None = None,
     ) -> None:
-        """Create the bag folder, the MCAP file and a first ``metadata.yaml``.
+        """
+        Create the bag folder, the MCAP file and a first ``metadata.yaml``.
 
-        Args:
-            bag_path: the bag folder; created, or else it must be empty.
-            chunk_size_bytes: a chunk is closed once it holds about this many bytes.
-            compression: chunk compression, ``none`` (rosbag2's default), ``zstd`` or ``lz4``.
-            flush_period_s: wall time, s, after which an open chunk is written to the file
-                and ``metadata.yaml`` refreshed.
-            background_flush: flush from a daemon thread even when no message arrives;
-                otherwise only ``write_message`` flushes.
-            ros_distro: stored in the metadata; ``$ROS_DISTRO`` or ``jazzy`` if None.
-            custom_data: string pairs stored as the metadata's ``custom_data``.
-
-        Raises:
-            RecordingError: the folder cannot be created or is not empty, the first records
-                cannot be written (nothing is left behind then), or an option is bad.
-
+        :param bag_path: the bag folder; created, or else it must be empty.
+        :param chunk_size_bytes: a chunk is closed once it holds about this many bytes.
+        :param compression: chunk compression, ``none`` (rosbag2's default), ``zstd`` or ``lz4``.
+        :param flush_period_s: wall time, s, after which an open chunk is written to the file
+            and ``metadata.yaml`` refreshed.
+        :param background_flush: flush from a daemon thread even when no message arrives;
+            otherwise only ``write_message`` flushes.
+        :param ros_distro: stored in the metadata; ``$ROS_DISTRO`` or ``jazzy`` if None.
+        :param custom_data: string pairs stored as the metadata's ``custom_data``.
+        :raises RecordingError: the folder cannot be created or is not empty, the first records
+            cannot be written (nothing is left behind then), or an option is bad.
         """
         if compression not in _COMPRESSIONS:
             raise RecordingError(f'compression {compression!r} not one of {list(_COMPRESSIONS)}')
@@ -212,12 +214,12 @@ class BagWriter:
 
     @property
     def finished(self) -> bool:
-        """True once the bag is closed: ``finish()`` was called or a write failed."""
+        """Tell whether the bag is closed: ``finish()`` was called or a write failed."""
         return self._finished
 
     @property
     def failure(self) -> RecordingError | None:
-        """The write error that stopped the recording for good, or None."""
+        """Return the write error that stopped the recording for good, or None."""
         return self._failure
 
     def topic_message_counts(self) -> dict[str, int]:
@@ -234,22 +236,17 @@ class BagWriter:
         type_description_hash: str = '',
         message_definition: MessageDefinition | None = None,
     ) -> MessageDefinition:
-        """Add a topic: an MCAP channel, and its type's schema if new.
+        """
+        Add a topic: an MCAP channel, and its type's schema if new.
 
-        Args:
-            topic: the fully qualified topic name.
-            type_name: the message type, ``pkg/msg/Type``.
-            offered_qos: the QoS profiles offered by the topic's publishers.
-            type_description_hash: the type hash, ``RIHS01_<hex>``, or empty.
-            message_definition: the schema; looked up in the installed ``.msg`` files if None.
-
-        Returns:
-            The schema used; its encoding is ``unknown`` when no definition was found.
-
-        Raises:
-            RecordingError: the topic exists with another type, the writer is finished, or
-                a write failed (the recording is then stopped).
-
+        :param topic: the fully qualified topic name.
+        :param type_name: the message type, ``pkg/msg/Type``.
+        :param offered_qos: the QoS profiles offered by the topic's publishers.
+        :param type_description_hash: the type hash, ``RIHS01_<hex>``, or empty.
+        :param message_definition: the schema; looked up in the installed ``.msg`` files if None.
+        :return: the schema used; its encoding is ``unknown`` when no definition was found.
+        :raises RecordingError: the topic exists with another type, the writer is finished, or
+            a write failed (the recording is then stopped).
         """
         definition = message_definition or get_message_definition(type_name)
         with self._lock:
@@ -283,18 +280,15 @@ class BagWriter:
     def write_message(
         self, topic: str, data: bytes, *, log_time_ns: int, publish_time_ns: int | None = None,
     ) -> None:
-        """Write one CDR-serialized message, stored untouched.
+        """
+        Write one CDR-serialized message, stored untouched.
 
-        Args:
-            topic: a topic added with ``add_topic``.
-            data: the serialized message.
-            log_time_ns: receive time, int ns since the epoch.
-            publish_time_ns: send time, int ns since the epoch; ``log_time_ns`` if None.
-
-        Raises:
-            RecordingError: unknown topic, bad time, finished writer, or a write failure (the
-                recording is then stopped, see ``failure``).
-
+        :param topic: a topic added with ``add_topic``.
+        :param data: the serialized message.
+        :param log_time_ns: receive time, int ns since the epoch.
+        :param publish_time_ns: send time, int ns since the epoch; ``log_time_ns`` if None.
+        :raises RecordingError: unknown topic, bad time, finished writer, or a write failure (the
+            recording is then stopped, see ``failure``).
         """
         publish_time_ns = log_time_ns if publish_time_ns is None else publish_time_ns
         if not (type(log_time_ns) is int and type(publish_time_ns) is int  # the fast path
@@ -326,14 +320,13 @@ class BagWriter:
             self.flush()
 
     def flush(self) -> None:
-        """Close the open chunk, write it to the file and refresh ``metadata.yaml``.
+        """
+        Close the open chunk, write it to the file and refresh ``metadata.yaml``.
 
         A failure to refresh ``metadata.yaml`` only sets ``last_error`` (the previous file
         stays, the next flush tries again).
 
-        Raises:
-            RecordingError: writing the chunk failed; the recording is then stopped.
-
+        :raises RecordingError: writing the chunk failed; the recording is then stopped.
         """
         with self._lock:
             if self._finished:
@@ -353,14 +346,13 @@ class BagWriter:
                 self.last_error, self._reported = error, None
 
     def finish(self) -> None:
-        """Write the last chunk, the summary, the footer and the final ``metadata.yaml``.
+        """
+        Write the last chunk, the summary, the footer and the final ``metadata.yaml``.
 
         Idempotent: later calls, and calls after a write failure, do nothing.
 
-        Raises:
-            RecordingError: writing failed (the first call only); the file then ends after
-                its last whole chunk, as after a failed ``write_message``.
-
+        :raises RecordingError: writing failed (the first call only); the file then ends after
+            its last whole chunk, as after a failed ``write_message``.
         """
         with self._lock:
             if self._finished:
@@ -402,7 +394,8 @@ class BagWriter:
         self._flushed_times = self._times
 
     def _stop(self, error: OSError, doing: str) -> RecordingError:
-        """Stop for good after a failed write (lock held); return the error to raise.
+        """
+        Stop for good after a failed write (lock held); return the error to raise.
 
         The file is cut after its last whole record and ended with a data-end record and a
         footer (50 bytes, no summary section); then the final ``metadata.yaml`` is written.
@@ -449,8 +442,12 @@ class BagWriter:
                 continue
             try:
                 self.flush()
-            except Exception as error:  # noqa: B902 (keep flushing whatever happened)
+            except RecordingError as error:  # the recording stopped; ``failure`` holds it
                 self.last_error = error
+            except Exception as error:  # noqa: B902 (a bug must not end the periodic flushes)
+                self.last_error = error
+                _LOG.exception('background flush of %s failed; flushing goes on',
+                               self.mcap_path)
 
     def _write_metadata_record(self, *, final: bool) -> None:
         # rosbag2's MCAPStorage::update_metadata, called at open and at close.

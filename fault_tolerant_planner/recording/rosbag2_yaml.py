@@ -1,4 +1,5 @@
-"""rosbag2's YAML: offered QoS profiles and the block layout of ``metadata.yaml``.
+"""
+rosbag2's YAML: offered QoS profiles and the block layout of ``metadata.yaml``.
 
 Profiles are encoded as rosbag2 Jazzy does (``rosbag2_storage/qos.cpp``, metadata version 9:
 policy names as rmw's strings, durations as ``{sec, nsec}``), and YAML is emitted in the shape
@@ -63,7 +64,7 @@ class OfferedQos:
 
 
 def is_int_in(value: object, low: int, high: int) -> bool:
-    """``value`` is an int (not a bool) in [low, high]."""
+    """Tell whether ``value`` is an int (not a bool) in [low, high]."""
     return isinstance(value, int) and not isinstance(value, bool) and low <= value <= high
 
 
