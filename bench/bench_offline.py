@@ -1,4 +1,5 @@
-"""Offline benchmarks: the batched core against straightforward per-run code, in one process.
+"""
+Offline benchmarks: the batched core against straightforward per-run code, in one process.
 
 Three figures, each next to a baseline measured here so that the ratio is visible:
 
@@ -26,8 +27,6 @@ from pathlib import Path
 import sys
 import time
 
-import numpy as np
-
 ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
@@ -42,6 +41,7 @@ from fault_tolerant_planner.core.sampling import (  # noqa: E402
 from fault_tolerant_planner.core.scenario import load_scenario  # noqa: E402
 from fault_tolerant_planner.core.sweep import lock_sweep  # noqa: E402
 from fault_tolerant_planner.core.trajectory import check_limits, simulate  # noqa: E402
+import numpy as np  # noqa: E402
 
 SCENARIO = ROOT / 'config' / 'scenario_4_3.yaml'
 HEADER = ('task', 'ours', 'baseline', 'ratio', 'target', 'met?')
@@ -129,7 +129,8 @@ def bench_sweep(scenario, quick: bool) -> tuple[float, float, str]:
 
 
 def baseline_tick(model, q: np.ndarray, xd: np.ndarray, healthy: np.ndarray):
-    """Rate terms of one configuration computed the straightforward way.
+    """
+    Rate terms of one configuration computed the straightforward way.
 
     Explicit 4 x 4 link matrices, J^+ from :func:`numpy.linalg.pinv` and the gradient of w from
     the n x n Jacobian derivative (Hessian) contraction.
@@ -206,7 +207,7 @@ def bench_tick(scenario, locked: tuple[int, ...], calls: int
 
 def main(argv=None) -> int:
     """Run the benchmarks and print the table."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--quick', action='store_true',
                         help='one repetition and small baselines (a smoke run)')
     args = parser.parse_args(argv)

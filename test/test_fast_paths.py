@@ -1,4 +1,5 @@
-"""The single-configuration (tick) and chunked paths of the rate law.
+"""
+The single-configuration (tick) and chunked paths of the rate law.
 
 The single-configuration path is plain numpy on (n, 3) arrays; it is checked against the
 batched path and against independent computations: numpy's pseudoinverse, central finite
@@ -9,14 +10,13 @@ differently, so they agree to rounding, not to the bit.
 from pathlib import Path
 import traceback
 
-import numpy as np
-import pytest
-
 from fault_tolerant_planner.core import kinematics as kin
 from fault_tolerant_planner.core.arm_model import ArmModel, load_arm_model
 from fault_tolerant_planner.core.joint_lock import healthy_mask
 from fault_tolerant_planner.core.resolved_rate import (
     rate_terms, rate_terms_batch_last, rate_terms_single)
+import numpy as np
+import pytest
 
 CONFIG = Path(__file__).resolve().parent.parent / 'config'
 STEP = 1e-6

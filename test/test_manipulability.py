@@ -1,13 +1,12 @@
 """Manipulability and its gradient: finite differences, the Hessian form, singular values."""
 
-import numpy as np
-import pytest
-
 from fault_tolerant_planner.core import kinematics as kin
 from fault_tolerant_planner.core.joint_lock import healthy_mask
 from fault_tolerant_planner.core.manipulability import (
     gram_inverse_and_det, manipulability, manipulability_with_gradient)
 from fault_tolerant_planner.core.resolved_rate import rate_terms
+import numpy as np
+import pytest
 
 STEP = 1e-6
 

@@ -1,11 +1,10 @@
 """Resolved-rate terms: task tracking, null-space invariants and locked joints."""
 
-import numpy as np
-import pytest
-
 from fault_tolerant_planner.core import kinematics as kin
 from fault_tolerant_planner.core.joint_lock import healthy_mask
 from fault_tolerant_planner.core.resolved_rate import rate_terms
+import numpy as np
+import pytest
 
 
 @pytest.mark.parametrize('locked', [(), (1,), (2,), (0, 6)])

@@ -1,4 +1,5 @@
-"""Manipulability w = sqrt(det(J J^T)) and its analytic gradient (eq. 21-25), batched.
+"""
+Manipulability w = sqrt(det(J J^T)) and its analytic gradient (eq. 21-25), batched.
 
 With A = J J^T (r x r) and J^+ = J^T A^-1, Jacobi's formula d det A = det A tr(A^-1 dA) and
 dA/dq_i = H_i J^T + J H_i^T (eq. 24, H_i = dJ/dq_i) give the closed form used here:
@@ -13,9 +14,8 @@ rad taken as dimensionless): w in m^3, dw/dq in m^3/rad.
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from fault_tolerant_planner.core.vector3 import cross, dot
+import numpy as np
 
 _NEXT = np.array([1, 2, 0])
 _PREV = np.array([2, 0, 1])
@@ -23,7 +23,8 @@ _PREV = np.array([2, 0, 1])
 
 @dataclass(frozen=True)
 class Manipulability:
-    """Manipulability of a batch of Jacobians and the quantities computed on the way.
+    """
+    Manipulability of a batch of Jacobians and the quantities computed on the way.
 
     :ivar w: manipulability, shape (...), m^3 for r = 3.
     :ivar gradient: dw/dq over the Jacobian's columns, shape (..., m), m^3/rad.
@@ -36,7 +37,8 @@ class Manipulability:
 
 
 def gram_inverse_and_det(gram: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Inverse and determinant of symmetric matrices A, shape (..., r, r).
+    """
+    Inverse and determinant of symmetric matrices A, shape (..., r, r).
 
     3x3 matrices use the adjugate (exact, and much faster than LAPACK on small batches);
     other sizes use :func:`numpy.linalg.inv`. A singular A gives inf/nan entries, not an error.
@@ -54,14 +56,15 @@ def gram_inverse_and_det(gram: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def manipulability(jacobian: np.ndarray) -> np.ndarray:
-    """Manipulability sqrt(det(J J^T)) of Jacobians (..., r, m); 0 where J loses rank."""
+    """Return the manipulability sqrt(det(J J^T)) of Jacobians (..., r, m); 0 at rank loss."""
     det = np.linalg.det(jacobian @ np.swapaxes(jacobian, -1, -2))
     return np.sqrt(np.clip(det, 0.0, None))
 
 
 def manipulability_with_gradient(jacobian: np.ndarray, derivative: np.ndarray
                                  ) -> Manipulability:
-    """Manipulability, its gradient and the pseudoinverse.
+    """
+    Return the manipulability, its gradient and the pseudoinverse.
 
     :param jacobian: J, shape (..., r, m).
     :param derivative: H[..., :, l, i] = dJ[:, l]/dq_i, shape (..., r, m, m).
@@ -79,7 +82,8 @@ def manipulability_with_gradient(jacobian: np.ndarray, derivative: np.ndarray
 def position_manipulability_gradient(columns: np.ndarray, axes: np.ndarray,
                                      pseudoinverse_rows: np.ndarray, w: np.ndarray
                                      ) -> np.ndarray:
-    """Gradient of the position manipulability in O(n), from the closed-form Hessian.
+    """
+    Gradient of the position manipulability in O(n), from the closed-form Hessian.
 
     With H[:, l, i] = z_i x j_l (i <= l) and z_l x j_i (i > l) (see :mod:`kinematics`) and
     rows J^+_l of the pseudoinverse, dw/dq_i = w tr(J^+ H_i) becomes, by the scalar triple

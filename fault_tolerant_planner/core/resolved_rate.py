@@ -1,4 +1,5 @@
-"""Compensated resolved-rate law (eq. 16-18, 29), batched over configurations.
+"""
+Compensated resolved-rate law (eq. 16-18, 29), batched over configurations.
 
 Before a lock (all joints healthy) and after it (J replaced by the reduced ^kJ, eq. 2):
 
@@ -19,12 +20,11 @@ agree to rounding.
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.kinematics import (
     chain_axes, chain_constants, frame_chain, workspace)
 from fault_tolerant_planner.core.vector3 import cross
+import numpy as np
 
 # Cofactors c_ab (ab = 00, 01, 02, 11, 12, 22) of the Gram matrix g (row-major 3 x 3) as
 # g[P] g[Q] - g[R] g[S]: the rows of the adjugate are cross products of rows of g.
@@ -40,7 +40,8 @@ _CHUNK = 512
 
 @dataclass(frozen=True)
 class RateTerms:
-    """The two parts of the compensated command at a batch of configurations.
+    """
+    The two parts of the compensated command at a batch of configurations.
 
     :ivar task: J^+ xd zero-padded at the locked joints, shape (..., n), rad/s.
     :ivar null: (I - J^+ J) grad w zero-padded, shape (..., n), m^3/rad; times c (units
@@ -72,7 +73,8 @@ _LOCKED: dict = {}
 
 def rate_terms_batch_last(model: ArmModel, q: np.ndarray, xd: np.ndarray,
                           healthy: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Evaluate the rate terms of B configurations with the batch on the last axis.
+    """
+    Evaluate the rate terms of B configurations with the batch on the last axis.
 
     Batches of more than ``_CHUNK`` configurations are evaluated a chunk at a time.
 
@@ -148,7 +150,8 @@ def _rate_terms_chunk(model: ArmModel, q: np.ndarray, xd: np.ndarray, healthy: n
 
 def _single_frames(model: ArmModel, q: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Return the joint axes z_i, points o_i (n, 3) and p_e (3,) (m) of one configuration.
+    """
+    Return the joint axes z_i, points o_i (n, 3) and p_e (3,) (m) of one configuration.
 
     The frames of :func:`kinematics.frame_chain` composed as 4 x 4 matrices: a product of
     small matrices costs less here than the batched chain does for a batch of one.
@@ -182,7 +185,8 @@ _NEXT, _PREV = np.array([1, 2, 0]), np.array([2, 0, 1])
 
 def rate_terms_single(model: ArmModel, q: np.ndarray, xd: np.ndarray, healthy: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray, np.float64, np.ndarray] | None:
-    """Evaluate the rate terms of one configuration with plain (n, 3) arrays.
+    """
+    Evaluate the rate terms of one configuration with plain (n, 3) arrays.
 
     The textbook form, for the planner's tick: J^+ = J^T (J J^T)^-1 from the adjugate,
     dw/dq_i = w tr(J^+ dJ/dq_i) from the closed-form Jacobian derivative of :mod:`kinematics`.
@@ -214,7 +218,8 @@ def rate_terms_single(model: ArmModel, q: np.ndarray, xd: np.ndarray, healthy: n
 
 def rate_terms(model: ArmModel, q: np.ndarray, xd: np.ndarray, healthy: np.ndarray
                ) -> RateTerms:
-    """Evaluate the resolved-rate terms.
+    """
+    Evaluate the resolved-rate terms.
 
     :param model: the arm.
     :param q: joint angles, shape (..., n), rad.
