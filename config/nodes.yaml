@@ -12,12 +12,14 @@
     feedback_gain: 5.0                               # 1/s; 0 = open loop as in the paper
     state_timeout_s: 0.5                             # s; hold zero without joint states
     autostart: false                                 # true: no call of planner/start needed
+    wait_for_subscribers: 3        # joint_commands: the arm (or its driver), monitor, recorder
     frame_id: base
 /**/sim_arm:
   ros__parameters:
     scenario: scenario_4_3.yaml
     rate_hz: 100.0                                   # Hz
     command_timeout_s: 0.5                           # s; hold still without commands
+    wait_for_subscribers: 3        # joint_states: planner, fault_monitor, recorder
 /**/fault_monitor:
   ros__parameters:
     arm: ssrms_arm.yaml

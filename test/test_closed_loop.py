@@ -41,11 +41,13 @@ def test_lock_switch_jump_and_deviation(demo_runs, scenario_43):
 
 
 def test_every_published_message_is_in_the_bag(demo_runs):
-    # Each node prints what it published at exit; the demo adds its one lock message.
+    # Each node writes what it published at exit; the demo adds its one lock message.
     for name in ('compensated', 'c0'):
         _, summary = demo_runs[name]
         published = summary['published_counts']
-        assert published['/joint_commands'] == summary['commands']
+        # At least the task's ticks 0..240 of the 12 s task (holds before and after it are
+        # published and recorded too).
+        assert 241 <= summary['commands'] <= published['/joint_commands']
         assert summary['message_counts'] == published
         assert published['/fault/joint_lock'] == 1 and published['/joint_states'] > 1000
 

@@ -4,15 +4,19 @@ import subprocess
 import sys
 import time
 
+from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 import pytest
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
+from std_srvs.srv import Trigger
+import yaml
 
+from fault_tolerant_planner import topics
 from fault_tolerant_planner.core.kinematics import position_jacobian
 from fault_tolerant_planner.nodes.fault_monitor_node import FaultMonitorNode
 from fault_tolerant_planner.nodes.planner_node import PlannerNode
-from fault_tolerant_planner.nodes.qos import EVENT, LATCHED, STREAM
+from fault_tolerant_planner.nodes.qos import EVENT, LATCHED, PROFILES, STREAM
 from fault_tolerant_planner.nodes.sim_arm_node import SimArmNode
 
 from conftest import CONFIG, ros_child_env, unique_domain_id
@@ -127,3 +131,34 @@ def test_bad_configuration_stops_the_node_with_a_message(module, params, message
     assert done.returncode == 2
     assert message in done.stderr and 'cannot start' in done.stderr
     assert 'Traceback' not in done.stderr
+
+
+def test_planner_warns_about_a_no_gain_file_and_waits_for_its_start(graph, tmp_path):
+    data = yaml.safe_load((CONFIG / 'ck_scenario_4_3_joint_2.yaml').read_text())
+    data['no_gain'] = True
+    ck = tmp_path / 'ck_no_gain.yaml'
+    ck.write_text(yaml.safe_dump(data))
+    node = graph.add(PlannerNode(context=graph.context, parameter_overrides=overrides(
+        scenario=str(CONFIG / 'scenario_4_3.yaml'), coefficient_file=str(ck),
+        wait_for_subscribers=1)))
+    status = graph.listen('planner/status', DiagnosticStatus, PROFILES[topics.STATUS])
+    commands = graph.listen('joint_commands', JointState, STREAM)
+    states = graph.probe.create_publisher(JointState, 'joint_states', STREAM)
+    start = graph.probe.create_client(Trigger, 'planner/start')
+    graph.spin_until(lambda: status and start.service_is_ready(), what='status and service')
+    values = {v.key: v.value for v in status[-1].values}
+    assert status[-1].level == DiagnosticStatus.WARN and 'no gain' in values['compensation']
+    graph.probe.create_timer(0.02, lambda: states.publish(joint_state_msg(NAMES, np.zeros(7))))
+    graph.spin_for(0.5)
+    assert commands == [] and values['state'] == 'idle'         # no task without a start
+
+    def call():
+        future = start.call_async(Trigger.Request())
+        graph.spin_until(future.done, what='start response')
+        return future.result()
+    # The listener above is the one subscriber it waits for.
+    graph.spin_until(lambda: node.command_pub.get_subscription_count() >= 1, what='match')
+    assert call().success
+    assert not call().success
+    graph.spin_until(lambda: len(commands) > 3, what='commands after the start')
+    assert {v.key: v.value for v in status[-1].values}['state'] == 'moving'

@@ -58,7 +58,7 @@ class Watcher:
 
     def task_time(self) -> float:
         """The latest task time of a moving tick, s (-1 before the task)."""
-        moving = [t for t in self.ticks if t.source != 'idle']
+        moving = self.ticks
         return (moving[-1].time_ref.sec + moving[-1].time_ref.nanosec * 1e-9) if moving else -1
 
     def spin_until(self, predicate, timeout_s: float, what: str, session=None) -> None:
@@ -70,11 +70,15 @@ class Watcher:
             assert time.monotonic() < deadline, f'timed out waiting for {what}'
             self.executor.spin_once(timeout_sec=0.02)
 
-    def start_task(self, session) -> str:
-        self.spin_until(lambda: self.start_client.service_is_ready() and self.ticks, 60,
-                        'planner/start and idle commands', session)
-        future = self.start_client.call_async(Trigger.Request())
-        self.spin_until(future.done, 10, 'the start response', session)
+    def start_task(self, session):
+        """Call planner/start; while it waits for its subscribers to match, call again."""
+        self.spin_until(self.start_client.service_is_ready, 60, 'planner/start', session)
+        for _ in range(100):
+            future = self.start_client.call_async(Trigger.Request())
+            self.spin_until(future.done, 10, 'the start response', session)
+            if not future.result().message.startswith('waiting for'):
+                return future.result()
+            time.sleep(0.2)
         return future.result()
 
     def close(self) -> None:
@@ -110,9 +114,9 @@ def test_a_launch_under_a_namespace_records_the_task_and_a_lock_published_once(
     session.start()
     try:
         watcher.spin_until(lambda: watcher.state() == 'idle', 60, 'the idle planner', session)
-        time.sleep(1.0)                                  # the task waits for the trigger
-        watcher.spin_until(lambda: True, 1, 'spin')
-        assert watcher.task_time() == -1 and watcher.state() == 'idle'
+        deadline = time.monotonic() + 1.0                # the task waits for the trigger
+        watcher.spin_until(lambda: time.monotonic() > deadline, 5, 'a second', session)
+        assert watcher.ticks == [] and watcher.state() == 'idle'
         response = watcher.start_task(session)
         assert response.success, response.message
         again = watcher.start_task(session)

@@ -4,9 +4,9 @@ Task time advances by one period per tick (t_k = k * period, k = 0, 1, ...), so 
 sequence is that of eq. (18)/(29) evaluated at the *measured* q. A change of the locked set is
 applied from the next tick on (reduced Jacobian, locked joints commanded 0); the step of the
 command at that tick is the velocity jump of eq. (14) as the planner sees it. After the task
-time T the planner holds zero velocity. Before the task starts it holds zero too (:meth:`OnlinePlanner.idle`);
-a lock reported while the arm is at rest (idle, or after T) changes the locked set but makes no switch
-and no jump: there is no motion to compensate. Every command passes the safety layer of
+time T the planner holds zero velocity. A lock reported while the arm is at rest (before the first
+tick, or after T) changes the locked set but makes no switch and no jump: there is no motion to
+compensate. Every command passes the safety layer of
 :mod:`safe_command`: damped least squares near a singular (reduced) Jacobian, zero when fewer
 than three joints are healthy, and scaling to the joint limits of eq. (12).
 """
@@ -31,7 +31,7 @@ class Mode(StrEnum):
     """What a command is (its value is the word logged and reported on diagnostics)."""
 
     IDLE = 'idle'
-    """Before the task starts: zero."""
+    """Before the task's first tick (no command yet)."""
     TRACKING = 'tracking'
     """The compensated law with every joint healthy."""
     REDUCED = 'reduced'
@@ -134,11 +134,6 @@ class OnlinePlanner:
         """Zero command (e.g. while the joint states are stale); task time does not advance."""
         return self._finish(tick, np.asarray(q, dtype=float), np.zeros(self.model.n_joints),
                             0.0, Mode.STALE, reason=reason)
-
-    def idle(self, q: np.ndarray, reason: str = 'waiting for the start of the task') -> Command:
-        """Zero command before the task starts (task time 0)."""
-        return self._finish(0, np.asarray(q, dtype=float), np.zeros(self.model.n_joints),
-                            0.0, Mode.IDLE, reason=reason)
 
     def step(self, tick: int, q: np.ndarray, *, measurement_age_s: float = 0.0) -> Command:
         """Compute the command of tick ``tick`` from the measured joint angles ``q`` (rad).

@@ -8,8 +8,10 @@ from geometry_msgs.msg import PointStamped
 import numpy as np
 from sensor_msgs.msg import JointState, TimeReference
 
+from fault_tolerant_planner.core.errors import PlannerError
 
-class MessageError(ValueError):
+
+class MessageError(PlannerError, ValueError):
     """A message cannot be used; the text says why."""
 
 

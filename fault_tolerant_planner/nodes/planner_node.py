@@ -2,8 +2,10 @@
 
 Commands are computed from the measured configuration; the planner switches to the reduced
 Jacobian when the fault monitor reports a lock. The task starts on ``planner/start``
-(``std_srvs/srv/Trigger``) or at once with ``autostart``; until then, and after it, the
-planner commands zero velocity (the arm at rest). Its state is latched on ``planner/status``.
+(``std_srvs/srv/Trigger``) or at once with ``autostart``, once ``wait_for_subscribers``
+subscriptions of ``joint_commands`` have matched (the arm, the fault monitor, the recorder:
+so that a recording holds the task from its first command). Until then the planner publishes
+nothing; after the task it commands zero velocity. Its state is latched on ``planner/status``.
 """
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -69,6 +71,10 @@ class PlannerNode(PackageNode):
         self.autostart = declare('autostart', False,
                                  'Start the task at the first joint state, without '
                                  f'{topics.START_SERVICE}')
+        self.wait_for_subscribers = declare(
+            'wait_for_subscribers', 0,
+            f'Start the task only once this many subscriptions of {topics.JOINT_COMMANDS.name}'
+            ' have matched', integer_range=(0, 100))
         if not scenario_file:
             raise ConfigError('parameter scenario', 'must name a scenario file')
         scenario = load_scenario(config_file(scenario_file))
@@ -81,7 +87,9 @@ class PlannerNode(PackageNode):
         if ck_file:
             ck = load_coefficient_file(config_file(ck_file), scenario=scenario)
             coefficient, self.c_source = ck.function, f'c_k(t) from {ck_file}'
-            self.compensation_warning = ''
+            self.compensation_warning = (
+                f'{ck_file} is marked no gain: its c(t) does not beat c = 0 (written with '
+                '--allow-no-gain, for study)' if ck.no_gain else '')
         else:
             coefficient = (lambda t: c_constant)
             self.c_source = f'constant c = {c_constant}'
@@ -160,10 +168,15 @@ class PlannerNode(PackageNode):
     def on_start(self, request: Trigger.Request, response: Trigger.Response
                  ) -> Trigger.Response:
         """Start the task (``planner/start``); refused while it runs or after it ended."""
+        matched = self.command_pub.get_subscription_count()
         if self.state == MOVING or self.start_requested:
             response.success, response.message = False, 'the task is already running'
         elif self.state == DONE:
             response.success, response.message = False, 'the task is done; restart the node'
+        elif matched < self.wait_for_subscribers:
+            response.success = False
+            response.message = (f'waiting for {self.wait_for_subscribers} subscribers of '
+                                f'{topics.JOINT_COMMANDS.name} ({matched} matched)')
         else:
             self.start_requested = True
             response.success = True
@@ -225,11 +238,12 @@ class PlannerNode(PackageNode):
             return
         now = self.get_clock().now()
         age_s = (now.nanoseconds - self.q_received_ns) * 1e-9
-        if self.state == IDLE and self.start_requested:
-            self._set_state(MOVING, f'{self.task_name} started')
         if self.state == IDLE:
-            command = self.planner.idle(self.q)
-        elif age_s > self.state_timeout_s:
+            if not (self.start_requested and self.command_pub.get_subscription_count()
+                    >= self.wait_for_subscribers):
+                return
+            self._set_state(MOVING, f'{self.task_name} started')
+        if age_s > self.state_timeout_s:
             # Stale: hold still, task time pauses; it resumes with the next valid state.
             command = self.planner.hold(self.tick, self.q, f'no valid joint state for '
                                         f'{age_s:.2f} s (timeout {self.state_timeout_s} s)')

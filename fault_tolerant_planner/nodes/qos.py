@@ -17,7 +17,12 @@ EVENT = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
 LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
-"""planner/locked_joints, planner/velocity_jump, planner/status: the latest, for late joiners."""
+"""planner/locked_joints, planner/velocity_jump: the latest, for late joiners."""
+
+HISTORY = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
+                     reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""planner/status: its last ten changes, for late joiners (a recorder that matched late)."""
 
 REPORT = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                     reliability=ReliabilityPolicy.RELIABLE,
@@ -26,7 +31,7 @@ REPORT = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
 
 PROFILES = {
     topics.JOINT_COMMANDS: STREAM, topics.JOINT_STATES: STREAM, topics.JOINT_LOCK: EVENT,
-    topics.LOCKED_JOINTS: LATCHED, topics.VELOCITY_JUMP: LATCHED, topics.STATUS: LATCHED,
+    topics.LOCKED_JOINTS: LATCHED, topics.VELOCITY_JUMP: LATCHED, topics.STATUS: HISTORY,
     topics.DESIRED_POSITION: REPORT, topics.ACTUAL_POSITION: REPORT,
     topics.COEFFICIENT: REPORT, topics.TASK_TIME: REPORT, topics.DIAGNOSTICS: REPORT,
 }

@@ -120,7 +120,8 @@ def run_demo(options: DemoOptions) -> dict:
     try:
         processes['recorder_node'] = start_node('recorder_node', {'output': str(bag)},
                                                 out / 'logs')
-        processes['planner_node'] = start_node('planner_node', planner_params, out / 'logs')
+        processes['planner_node'] = start_node(
+            'planner_node', {**planner_params, 'wait_for_subscribers': 3}, out / 'logs')
         processes['fault_monitor_node'] = start_node(
             'fault_monitor_node', {'arm': str(scenario_arm_file(options.scenario))},
             out / 'logs')
@@ -131,12 +132,9 @@ def run_demo(options: DemoOptions) -> dict:
             'sim_arm_node', {'scenario': str(config_file(options.scenario)),
                              'wait_for_subscribers': 3}, out / 'logs',
             remaps={'fault/joint_lock': HARDWARE_FAULT} if options.unreported else None)
-        _wait(node, lambda: len(ticks) > 0 and start.service_is_ready(), options.timeout_s,
-              processes, 'the planner to hold the arm and offer ' + topics.START_SERVICE)
-        started = start.call_async(Trigger.Request())
-        _wait(node, started.done, options.timeout_s, processes, topics.START_SERVICE)
-        if not started.result().success:
-            raise RuntimeError(f'{topics.START_SERVICE}: {started.result().message}')
+        _wait(node, start.service_is_ready, options.timeout_s, processes,
+              'the planner to offer ' + topics.START_SERVICE)
+        _start_task(node, start, options.timeout_s, processes)
         if options.lock is not None:
             # Every subscriber of the fault topic (arm, monitor, recorder) must hear it.
             subscribers = 2 if options.unreported else 3
@@ -202,6 +200,21 @@ def _precompute(scenario: str, joint: str, out: Path) -> None:
     if cli_main(['precompute', '--scenario', scenario, '--joint', joint, '--out', str(out),
                  '--quiet']) != 0:
         raise RuntimeError('precompute failed')
+
+
+def _start_task(node, client, timeout_s: float, processes: dict) -> None:
+    """Call ``planner/start`` until it accepts (it waits for its subscribers to match)."""
+    from std_srvs.srv import Trigger
+    deadline = time.monotonic() + timeout_s
+    while True:
+        future = client.call_async(Trigger.Request())
+        _wait(node, future.done, timeout_s, processes, topics.START_SERVICE)
+        if future.result().success:
+            return
+        if time.monotonic() > deadline:
+            raise TimeoutError(f'{topics.START_SERVICE}: {future.result().message}')
+        _wait(node, lambda wake=time.monotonic() + 0.2: time.monotonic() > wake, timeout_s,
+              processes, topics.START_SERVICE)
 
 
 def _recorder_ready(node, topics) -> bool:
