@@ -11,17 +11,27 @@ The environment of the children keeps ``_ROS_WHEELS_BOOTSTRAP_COMPLETE`` as ``ro
 it (the wheels' re-exec happens once, in the CLI process).
 """
 
+from concurrent.futures import ThreadPoolExecutor
 import os
 from pathlib import Path
+import random
 import signal
 import subprocess
 import sys
 import textwrap
+import time
 
+from mcap.reader import make_reader
+import yaml
+
+from conftest import unique_domain_id
+from fault_tolerant_planner.core.kinematics import forward_kinematics
+from fault_tolerant_planner.core.scenario import load_scenario
 from ros_fixtures import REPO
 
 EXECUTABLES = ('recorder_node', 'fault_monitor_node', 'planner_node', 'sim_arm_node')
-PARAMS_FILE = Path(REPO) / 'config' / 'nodes.yaml'
+CONFIG = Path(REPO) / 'config'
+PARAMS_FILE = CONFIG / 'nodes.yaml'
 
 
 def session_env(domain_id: int) -> dict:
@@ -119,3 +129,84 @@ def topic_pub_once(topic: str, data: str, env: dict, *, wait_matching: int = 1) 
     """``ros2 topic pub --once -w N topic std_msgs/msg/String "{data: ...}"``; exit code."""
     return subprocess.run([sys.executable, '-c', PUB_ONCE, topic, data, str(wait_matching)],
                           env=env, timeout=60).returncode
+
+
+def bag_counts(bag) -> dict[str, int]:
+    """Messages per topic in the summary of the bag's MCAP file."""
+    with open(next(bag.glob('*.mcap')), 'rb') as stream:
+        summary = make_reader(stream).get_summary()
+    return {summary.channels[i].topic: n
+            for i, n in summary.statistics.channel_message_counts.items()}
+
+
+def _short_task_params(tmp_path):
+    """nodes.yaml for a 2 s task (so 5 s covers before, during and after it), constant c."""
+    scenario = yaml.safe_load((CONFIG / 'scenario_4_3.yaml').read_text())
+    scenario['arm'] = str(CONFIG / scenario['arm'])
+    paper = load_scenario(CONFIG / 'scenario_4_3.yaml')
+    start = forward_kinematics(paper.arm, paper.start_configuration)
+    scenario.update(duration=2.0, blend_time=0.5, lock={'joint': 'joint_2', 'time': 1.0},
+                    target_position=[float(v) for v in start + [0.05, 0.0, 0.0]])
+    (tmp_path / 'short.yaml').write_text(yaml.safe_dump(scenario))
+    params = yaml.safe_load(PARAMS_FILE.read_text())
+    params['/**/planner']['ros__parameters'].update(
+        scenario=str(tmp_path / 'short.yaml'), coefficient_file='', autostart=True)
+    params['/**/sim_arm']['ros__parameters']['scenario'] = str(tmp_path / 'short.yaml')
+    (tmp_path / 'nodes.yaml').write_text(yaml.safe_dump(params))
+    return tmp_path / 'nodes.yaml'
+
+
+def stop_at_random_moments(folder, rounds: int, *, seed: int, earliest_s: float,
+                           latest_s: float = 5.0, parallel: int = 2) -> list[dict]:
+    """Launch the four nodes ``rounds`` times; stop each at its own random moment.
+
+    Rounds run ``parallel`` at a time, each on its own ROS domain.
+
+    :return: per stop: executable, signal, delay, exit code, counts written, bag complete.
+    """
+    rng = random.Random(seed)
+    params_file = _short_task_params(folder)
+    plans = [sorted((rng.uniform(earliest_s, latest_s), name,
+                     rng.choice([signal.SIGINT, signal.SIGTERM])) for name in EXECUTABLES)
+             for _ in range(rounds)]
+    domains = [unique_domain_id() for _ in range(rounds)]
+    with ThreadPoolExecutor(parallel) as pool:
+        done = pool.map(lambda r: _stop_round(folder / f'round_{r}', domains[r], params_file,
+                                              plans[r]), range(rounds))
+        return [result for round_results in done for result in round_results]
+
+
+def _stop_round(run, domain_id, params_file, plan) -> list[dict]:
+    run.mkdir()
+    session = Session(run, domain_id, params_file=params_file)
+    started = time.monotonic()
+    session.start()
+    for delay, name, signum in plan:
+        time.sleep(max(0.0, started + delay - time.monotonic()))
+        session.signal(name, signum)
+    results = []
+    for delay, name, signum in plan:
+        process = session.processes[name]
+        try:
+            process.wait(30)
+        except subprocess.TimeoutExpired:     # a hung node is a failed stop
+            session.signal(name, signal.SIGKILL)
+            process.wait()
+        results.append({'executable': name, 'signal': signum.name, 'delay_s': delay,
+                        'exit_code': process.returncode,
+                        'counts_written': session.counts_file(name).is_file(),
+                        'bag_complete': (_bag_is_complete(session.bags())
+                                         if name == 'recorder_node' else None),
+                        'log': session.log(name)[-800:]})
+    return results
+
+
+def _bag_is_complete(bags) -> bool:
+    if len(bags) != 1 or not (bags[0] / 'metadata.yaml').is_file():
+        return False
+    meta = yaml.safe_load((bags[0] / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    try:
+        recorded = bag_counts(bags[0])     # needs the summary and footer
+    except Exception:   # noqa: B902 (any read error means an incomplete bag)
+        return False
+    return meta['message_count'] == sum(recorded.values())

@@ -4,15 +4,11 @@ Each test emulates what the ROS 2 command-line client does (see :mod:`session_su
 asserts counts and states: exit codes, every command in the bag, no joint locked by a stall.
 """
 
-from concurrent.futures import ThreadPoolExecutor
 import json
-import random
 import signal
-import subprocess
 import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
-from mcap.reader import make_reader
 import pytest
 import rclpy
 from rclpy.context import Context
@@ -21,12 +17,11 @@ from sensor_msgs.msg import JointState, TimeReference
 from std_srvs.srv import Trigger
 import yaml
 
-from conftest import CONFIG, unique_domain_id
+from conftest import unique_domain_id
 from fault_tolerant_planner import topics
-from fault_tolerant_planner.core.kinematics import forward_kinematics
-from fault_tolerant_planner.core.scenario import load_scenario
 from fault_tolerant_planner.nodes.qos import PROFILES
-from session_support import EXECUTABLES, PARAMS_FILE, Session, topic_pub_once
+from session_support import (
+    bag_counts, EXECUTABLES, PARAMS_FILE, Session, stop_at_random_moments, topic_pub_once)
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
@@ -99,13 +94,6 @@ def watcher_factory():
         watcher.close()
 
 
-def _bag_counts(bag) -> dict[str, int]:
-    with open(next(bag.glob('*.mcap')), 'rb') as stream:
-        summary = make_reader(stream).get_summary()
-    return {summary.channels[i].topic: n
-            for i, n in summary.statistics.channel_message_counts.items()}
-
-
 def test_a_launch_under_a_namespace_records_the_task_and_a_lock_published_once(
         tmp_path, watcher_factory):
     domain = unique_domain_id()
@@ -135,7 +123,7 @@ def test_a_launch_under_a_namespace_records_the_task_and_a_lock_published_once(
     assert 'compensation is off' not in planner_log
     assert [list(m.name) for m in watcher.locked][-1] == ['joint_2']
     [bag] = session.bags()
-    recorded = _bag_counts(bag)
+    recorded = bag_counts(bag)
     published = {}
     for name in EXECUTABLES:
         for topic, count in json.loads(session.counts_file(name).read_text()).items():
@@ -210,79 +198,6 @@ def test_a_lock_during_a_stall_is_still_detected(tmp_path, watcher_factory):
         codes = session.stop()
     assert codes == {name: 0 for name in EXECUTABLES}
     assert [list(m.name) for m in watcher.locked] == [[], ['joint_2']]
-
-
-def _short_task_params(tmp_path):
-    """nodes.yaml for a 2 s task (so 5 s covers before, during and after it), constant c."""
-    scenario = yaml.safe_load((CONFIG / 'scenario_4_3.yaml').read_text())
-    scenario['arm'] = str(CONFIG / scenario['arm'])
-    paper = load_scenario(CONFIG / 'scenario_4_3.yaml')
-    start = forward_kinematics(paper.arm, paper.start_configuration)
-    scenario.update(duration=2.0, blend_time=0.5, lock={'joint': 'joint_2', 'time': 1.0},
-                    target_position=[float(v) for v in start + [0.05, 0.0, 0.0]])
-    (tmp_path / 'short.yaml').write_text(yaml.safe_dump(scenario))
-    params = yaml.safe_load(PARAMS_FILE.read_text())
-    params['/**/planner']['ros__parameters'].update(
-        scenario=str(tmp_path / 'short.yaml'), coefficient_file='', autostart=True)
-    params['/**/sim_arm']['ros__parameters']['scenario'] = str(tmp_path / 'short.yaml')
-    (tmp_path / 'nodes.yaml').write_text(yaml.safe_dump(params))
-    return tmp_path / 'nodes.yaml'
-
-
-def stop_at_random_moments(folder, rounds: int, *, seed: int, earliest_s: float,
-                           latest_s: float = 5.0, parallel: int = 2) -> list[dict]:
-    """Launch the four nodes ``rounds`` times; stop each at its own random moment.
-
-    Rounds run ``parallel`` at a time, each on its own ROS domain.
-
-    :return: per stop: executable, signal, delay, exit code, counts written, bag complete.
-    """
-    rng = random.Random(seed)
-    params_file = _short_task_params(folder)
-    plans = [sorted((rng.uniform(earliest_s, latest_s), name,
-                     rng.choice([signal.SIGINT, signal.SIGTERM])) for name in EXECUTABLES)
-             for _ in range(rounds)]
-    domains = [unique_domain_id() for _ in range(rounds)]
-    with ThreadPoolExecutor(parallel) as pool:
-        done = pool.map(lambda r: _stop_round(folder / f'round_{r}', domains[r], params_file,
-                                              plans[r]), range(rounds))
-        return [result for round_results in done for result in round_results]
-
-
-def _stop_round(run, domain_id, params_file, plan) -> list[dict]:
-    run.mkdir()
-    session = Session(run, domain_id, params_file=params_file)
-    started = time.monotonic()
-    session.start()
-    for delay, name, signum in plan:
-        time.sleep(max(0.0, started + delay - time.monotonic()))
-        session.signal(name, signum)
-    results = []
-    for delay, name, signum in plan:
-        process = session.processes[name]
-        try:
-            process.wait(30)
-        except subprocess.TimeoutExpired:     # a hung node is a failed stop
-            session.signal(name, signal.SIGKILL)
-            process.wait()
-        results.append({'executable': name, 'signal': signum.name, 'delay_s': delay,
-                        'exit_code': process.returncode,
-                        'counts_written': session.counts_file(name).is_file(),
-                        'bag_complete': (_bag_is_complete(session.bags())
-                                         if name == 'recorder_node' else None),
-                        'log': session.log(name)[-800:]})
-    return results
-
-
-def _bag_is_complete(bags) -> bool:
-    if len(bags) != 1 or not (bags[0] / 'metadata.yaml').is_file():
-        return False
-    meta = yaml.safe_load((bags[0] / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
-    try:
-        recorded = _bag_counts(bags[0])     # needs the summary and footer
-    except Exception:   # noqa: B902 (any read error means an incomplete bag)
-        return False
-    return meta['message_count'] == sum(recorded.values())
 
 
 def test_every_node_stopped_at_a_random_moment_exits_cleanly(tmp_path):
