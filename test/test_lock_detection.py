@@ -1,18 +1,15 @@
 """Lock detection from joint states alone: detector unit cases and a noisy graph."""
 
-import numpy as np
-import pytest
-from sensor_msgs.msg import JointState
-from std_msgs.msg import String
-
+from conftest import CONFIG
 from fault_tolerant_planner.core.lock_detector import LockDetector
 from fault_tolerant_planner.nodes.fault_monitor_node import FaultMonitorNode
 from fault_tolerant_planner.nodes.qos import EVENT, LATCHED, STREAM
 from fault_tolerant_planner.nodes.sim_arm_node import SimArmNode
-
-from conftest import CONFIG
 from graph_support import joint_state_msg, NAMES, overrides
-
+import numpy as np
+import pytest
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 
 PERIOD_S = 0.01   # joint states at 100 Hz in the unit cases
 
@@ -110,6 +107,7 @@ def test_states_older_or_much_newer_than_the_command_are_ignored():
     assert detector.update(still, received_s=1.03, stamp_s=1.02) == [0, 1]
 
 
+@pytest.mark.graph
 def test_monitor_detects_an_unreported_lock(graph):
     # The arm's fault topic is remapped: only the arm hears the lock.
     graph.add(SimArmNode(context=graph.context, cli_args=[

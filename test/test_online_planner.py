@@ -1,17 +1,15 @@
 """Online planner tick and its safety layer (pure core, no ROS)."""
 
-import numpy as np
-import pytest
-
+from conftest import CONFIG
 from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.coefficient_file import load_coefficient_file
 from fault_tolerant_planner.core.kinematics import position_jacobian
 from fault_tolerant_planner.core.online_planner import Mode, OnlinePlanner
 from fault_tolerant_planner.core.safe_command import (
-    SafetySettings, damped_task_velocity, limit_scale)
+    damped_task_velocity, limit_scale, SafetySettings)
 from fault_tolerant_planner.core.trajectory import simulate
-
-from conftest import CONFIG
+import numpy as np
+import pytest
 
 
 def test_fed_the_model_configurations_it_reproduces_simulate(scenario_43):

@@ -1,4 +1,5 @@
-"""Detect a locked joint from measured and commanded velocities alone, with no fault report.
+"""
+Detect a locked joint from measured and commanded velocities alone, with no fault report.
 
 A joint is *stuck* in a sample when its measured speed is below ``stuck_speed`` while its
 commanded speed is above ``command_speed`` (at least twice ``stuck_speed``, so a joint that is
@@ -31,7 +32,8 @@ import numpy as np
 
 @dataclass
 class LockDetector:
-    """Consecutive-sample detector for n joints, blind while the command stream stalls.
+    """
+    Consecutive-sample detector for n joints, blind while the command stream stalls.
 
     :ivar ticks: samples in a row that make a detection.
     :ivar stuck_speed: measured speed below which a joint counts as not moving, rad/s.
@@ -66,7 +68,8 @@ class LockDetector:
         self._settled_at_s = -np.inf
 
     def command(self, velocity: np.ndarray, *, received_s: float, stamp_s: float = 0.0) -> None:
-        """Take a commanded velocity, shape (n,), rad/s, received at ``received_s``.
+        """
+        Take a commanded velocity, shape (n,), rad/s, received at ``received_s``.
 
         :param stamp_s: the command's own stamp, s (0: none).
         """
@@ -88,7 +91,8 @@ class LockDetector:
 
     def update(self, measured: np.ndarray, *, received_s: float, stamp_s: float = 0.0,
                ignore: set[int] = frozenset()) -> list[int]:
-        """Feed one joint state's velocities (rad/s, shape (n,)); return newly locked joints.
+        """
+        Feed one joint state's velocities (rad/s, shape (n,)); return newly locked joints.
 
         :param received_s: when the state was received, s.
         :param stamp_s: its stamp, s (0: none).

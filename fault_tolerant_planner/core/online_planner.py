@@ -1,4 +1,5 @@
-"""The planner's tick: the compensated resolved-rate command from a measured configuration.
+"""
+The planner's tick: the compensated resolved-rate command from a measured configuration.
 
 Task time advances by one period per tick (t_k = k * period, k = 0, 1, ...), so the command
 sequence is that of eq. (18)/(29) evaluated at the *measured* q. A change of the locked set is
@@ -15,8 +16,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from enum import StrEnum
 
-import numpy as np
-
 from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.joint_lock import healthy_mask, pad_locked
 from fault_tolerant_planner.core.kinematics import joint_frames, position_jacobian_from_frames
@@ -24,7 +23,7 @@ from fault_tolerant_planner.core.path import TaskPath
 from fault_tolerant_planner.core.resolved_rate import rate_terms
 from fault_tolerant_planner.core.safe_command import (
     damped_task_velocity, limit_scale, SafetySettings, TASK_DIMENSION)
-
+import numpy as np
 
 
 class Mode(StrEnum):
@@ -52,7 +51,8 @@ AT_REST = frozenset({Mode.IDLE, Mode.FINISHED})
 
 @dataclass(frozen=True)
 class Command:
-    """One tick's output.
+    """
+    One tick's output.
 
     :ivar tick: k.  :ivar time: task time t_k, s.
     :ivar velocity: joint velocity command, shape (n,), rad/s.
@@ -89,7 +89,8 @@ class OnlinePlanner:
     def __init__(self, model: ArmModel, path: TaskPath, coefficient: Callable[[float], float],
                  *, period_s: float, safety: SafetySettings = SafetySettings(),
                  feedback_gain: float = 0.0) -> None:
-        """Plan ``path`` for ``model`` with c = coefficient(t), one tick every ``period_s``.
+        """
+        Plan ``path`` for ``model`` with c = coefficient(t), one tick every ``period_s``.
 
         :param feedback_gain: K of xd_cmd = xd_d + K (x_d - p_e), 1/s (0: the paper's open
             loop; see :mod:`feedback`).
@@ -110,16 +111,17 @@ class OnlinePlanner:
 
     @property
     def at_rest(self) -> bool:
-        """True before the task's first tick and after its end: a lock then makes no switch."""
+        """Return True before the first tick and after the end (a lock then makes no switch)."""
         return self._last_mode in AT_REST
 
     @property
     def locked(self) -> tuple[int, ...]:
-        """Indices of the joints currently treated as locked."""
+        """Return the indices of the joints currently treated as locked."""
         return self._locked
 
     def set_locked(self, locked: set[int] | tuple[int, ...]) -> bool:
-        """Use the reduced Jacobian for ``locked`` from the next tick; True if it changed.
+        """
+        Use the reduced Jacobian for ``locked`` from the next tick; True if it changed.
 
         While :attr:`at_rest` the set changes but no switch (and no jump) is reported.
         """
@@ -136,7 +138,8 @@ class OnlinePlanner:
                             0.0, Mode.STALE, reason=reason)
 
     def step(self, tick: int, q: np.ndarray, *, measurement_age_s: float = 0.0) -> Command:
-        """Compute the command of tick ``tick`` from the measured joint angles ``q`` (rad).
+        """
+        Compute the command of tick ``tick`` from the measured joint angles ``q`` (rad).
 
         :param measurement_age_s: how long ago ``q`` was measured, s; the feedback compares
             p_e(q) with the desired position of that instant, not of the tick.
@@ -165,7 +168,8 @@ class OnlinePlanner:
                                     f'least squares, lambda {damping:.3g} m/rad'))
         c = float(self.coefficient(t))
         velocity = rate_terms(self.model, q, xd, healthy).command(c)
-        return self._finish(tick, q, velocity, c, Mode.REDUCED if self._locked else Mode.TRACKING, t=t,
+        mode = Mode.REDUCED if self._locked else Mode.TRACKING
+        return self._finish(tick, q, velocity, c, mode, t=t,
                             sigma_min=sigma_min, position=frames.end_effector)
 
     def _finish(self, tick: int, q: np.ndarray, velocity: np.ndarray, c: float, mode: Mode, *,
