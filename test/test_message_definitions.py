@@ -6,17 +6,16 @@ import sys
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from fault_tolerant_planner.recording import message_definitions as md
 from geometry_msgs.msg import Point, PointStamped
 from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
 import pytest
 from rclpy.serialization import serialize_message
+from ros_fixtures import child_env
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 from sensor_msgs.msg import JointState, NavSatFix
 from std_msgs.msg import Header
-
-from fault_tolerant_planner.recording import message_definitions as md
-from ros_fixtures import child_env
 
 DELIMITER = '=' * 80 + '\n'
 

@@ -3,14 +3,12 @@
 import subprocess
 import sys
 
+from fault_tolerant_planner.recording.message_types import import_message_type, message_type_name
 import pytest
+from ros_fixtures import child_env
 from sensor_msgs.msg import JointState, TimeReference
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
-
-from fault_tolerant_planner.recording.message_types import (
-    import_message_type, message_type_name)
-from ros_fixtures import child_env
 
 
 @pytest.mark.parametrize('cls, name', [

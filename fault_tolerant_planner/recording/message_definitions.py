@@ -1,4 +1,5 @@
-"""Message definitions (MCAP schemas) built from installed ROS 2 interface files.
+"""
+Message definitions (MCAP schemas) built from installed ROS 2 interface files.
 
 The text is laid out the way rosbag2's ``LocalMessageDefinitionSource`` lays it out for the
 ``ros2msg`` schema encoding: the root type's ``.msg`` text, then, depth first and in sorted
@@ -15,8 +16,7 @@ import os
 import re
 from typing import Callable, List, Optional, Set, Tuple
 
-from ament_index_python.packages import get_package_share_directory
-from ament_index_python.packages import PackageNotFoundError
+from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
 
 DELIMITER_LINE = '=' * 80
 
@@ -54,15 +54,14 @@ class MessageDefinitionError(LookupError):
 
 @dataclass(frozen=True)
 class MessageDefinition:
-    """A schema for one message type.
+    """
+    A schema for one message type.
 
-    Attributes:
-        type_name: the ROS type, ``pkg/msg/Type``.
-        encoding: ``ros2msg``, ``ros2idl``, or ``unknown`` (text empty) when no definition
-            was found.
-        text: the full schema text, dependencies included.
-        error: why no definition was found (empty when one was).
-
+    :ivar type_name: the ROS type, ``pkg/msg/Type``.
+    :ivar encoding: ``ros2msg``, ``ros2idl``, or ``unknown`` (text empty) when no definition
+        was found.
+    :ivar text: the full schema text, dependencies included.
+    :ivar error: why no definition was found (empty when one was).
     """
 
     type_name: str
@@ -72,11 +71,10 @@ class MessageDefinition:
 
 
 def split_type_name(type_name: str) -> Tuple[str, str, str]:
-    """Split ``pkg/msg/Type`` (or ``pkg/Type``) into ``(pkg, 'msg', Type)``.
+    """
+    Split ``pkg/msg/Type`` (or ``pkg/Type``) into ``(pkg, 'msg', Type)``.
 
-    Raises:
-        MessageDefinitionError: the name is not of that form.
-
+    :raises MessageDefinitionError: the name is not of that form.
     """
     match = _TYPE_NAME_RE.match(type_name.strip())
     if match is None:
@@ -86,16 +84,13 @@ def split_type_name(type_name: str) -> Tuple[str, str, str]:
 
 
 def normalize_dependency(type_token: str, package: str) -> Optional[str]:
-    """Return the ``pkg/Type`` a field type token refers to, or None for a builtin type.
+    """
+    Return the ``pkg/Type`` a field type token refers to, or None for a builtin type.
 
-    Args:
-        type_token: the type as written in a ``.msg`` field, e.g. ``Header``,
-            ``string<=8[<=3]``, ``geometry_msgs/Point[]``, ``KeyValue[4]``.
-        package: the package of the file the field comes from (for short names).
-
-    Raises:
-        MessageDefinitionError: the token is not a valid field type.
-
+    :param type_token: the type as written in a ``.msg`` field, e.g. ``Header``,
+        ``string<=8[<=3]``, ``geometry_msgs/Point[]``, ``KeyValue[4]``.
+    :param package: the package of the file the field comes from (for short names).
+    :raises MessageDefinitionError: the token is not a valid field type.
     """
     match = _FIELD_TYPE_RE.match(type_token)
     if match is None:
@@ -118,14 +113,13 @@ def normalize_dependency(type_token: str, package: str) -> Optional[str]:
 
 
 def parse_msg_dependencies(text: str, package: str) -> List[str]:
-    """List (sorted, unique) the ``pkg/Type`` names the fields of a ``.msg`` text refer to.
+    """
+    List (sorted, unique) the ``pkg/Type`` names the fields of a ``.msg`` text refer to.
 
     Comments, blank lines, constants (``TYPE NAME=VALUE``) and the ``---`` separators of
     services and actions are handled; constants are always of builtin types.
 
-    Raises:
-        MessageDefinitionError: a line does not parse as a field or a constant.
-
+    :raises MessageDefinitionError: a line does not parse as a field or a constant.
     """
     dependencies: Set[str] = set()
     for number, raw_line in enumerate(text.splitlines(), start=1):
@@ -154,11 +148,10 @@ def _interface_path(package: str, kind: str, name: str, extension: str) -> str:
 
 @functools.lru_cache(maxsize=512)
 def load_interface_text(package: str, kind: str, name: str, extension: str = '.msg') -> str:
-    """Return the text of ``<share of package>/<kind>/<name><extension>``.
+    """
+    Return the text of ``<share of package>/<kind>/<name><extension>``.
 
-    Raises:
-        MessageDefinitionError: the package or the file does not exist.
-
+    :raises MessageDefinitionError: the package or the file does not exist.
     """
     path = _interface_path(package, kind, name, extension)
     try:
@@ -198,12 +191,11 @@ def _load_idl(type_name: str) -> Tuple[str, List[str]]:
 
 
 def build_msg_schema_text(type_name: str) -> str:
-    """Build the ``ros2msg`` schema text of ``pkg/msg/Type`` from the installed ``.msg`` files.
+    """
+    Build the ``ros2msg`` schema text of ``pkg/msg/Type`` from the installed ``.msg`` files.
 
-    Raises:
-        MessageDefinitionError: a ``.msg`` file of the type or of a dependency is missing, or
-            does not parse.
-
+    :raises MessageDefinitionError: a ``.msg`` file of the type or of a dependency is missing, or
+        does not parse.
     """
     split_type_name(type_name)
     text, dependencies = _load_msg(type_name)
@@ -213,11 +205,10 @@ def build_msg_schema_text(type_name: str) -> str:
 
 
 def build_idl_schema_text(type_name: str) -> str:
-    """Build the ``ros2idl`` schema text of ``pkg/msg/Type`` from the installed ``.idl`` files.
+    """
+    Build the ``ros2idl`` schema text of ``pkg/msg/Type`` from the installed ``.idl`` files.
 
-    Raises:
-        MessageDefinitionError: an ``.idl`` file is missing.
-
+    :raises MessageDefinitionError: an ``.idl`` file is missing.
     """
     package, kind, name = split_type_name(type_name)
     root = f'{package}/{kind}/{name}'
@@ -229,7 +220,8 @@ def build_idl_schema_text(type_name: str) -> str:
 
 @functools.lru_cache(maxsize=256)
 def get_message_definition(type_name: str) -> MessageDefinition:
-    """Return the schema of ``pkg/msg/Type``; never raises.
+    """
+    Return the schema of ``pkg/msg/Type``; never raises.
 
     ``.msg`` files are preferred; when the root type has none, ``.idl`` files are used. When
     neither is found the definition has encoding ``unknown`` and empty text, which is what

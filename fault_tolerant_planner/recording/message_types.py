@@ -1,4 +1,5 @@
-"""Python classes of ROS 2 message types, by interface name (``pkg/msg/Type``) and back.
+"""
+Python classes of ROS 2 message types, by interface name (``pkg/msg/Type``) and back.
 
 The message packages are imported on demand (``importlib``); nothing here imports rclpy. The
 recorder and the log review both resolve a recorded type name through this module.
@@ -8,7 +9,8 @@ import importlib
 
 
 def import_message_type(type_name: str) -> type:
-    """Return the Python class of ``pkg/msg/Type``.
+    """
+    Return the Python class of ``pkg/msg/Type``.
 
     :raises ValueError: the name is malformed or the type is not installed.
     """
@@ -23,7 +25,8 @@ def import_message_type(type_name: str) -> type:
 
 
 def message_type_name(message: object) -> str:
-    """Return the interface name (``pkg/msg/Type``) of a generated message instance.
+    """
+    Return the interface name (``pkg/msg/Type``) of a generated message instance.
 
     The generated classes live in ``pkg.msg._module``; the name is read from there.
 
