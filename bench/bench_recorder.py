@@ -10,7 +10,9 @@ topics:
 3. ``RecorderNode``: a publisher node publishing as fast as it can in the main thread while a
    ``RecorderNode`` on the same private context records from its own executor thread; the
    rate is what landed in the bag per second of the run, with the losses (messages the
-   recorder's queues dropped because it fell behind) and the CPU time of the process.
+   recorder's queues dropped because it fell behind) and the CPU time of the process; once
+   with the queues polled (``poll_queues``, the default) and once with one executor callback
+   per message (rclpy's public API only), side by side.
 
 Run: ``python bench/bench_recorder.py [--messages N] [--seconds S]`` (ROS environment as for
 the tests: ``AMENT_PREFIX_PATH``, ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``).
@@ -75,7 +77,7 @@ def bench_bag_writer(data: list[bytes], folder: str) -> float:
         return len(data) / (time.perf_counter() - start)
 
 
-def bench_recorder_node(seconds: float, folder: str) -> dict[str, float]:
+def bench_recorder_node(seconds: float, folder: str, *, poll: bool = True) -> dict[str, float]:
     """Publish flat out for ``seconds`` and record in the same process; return the figures."""
     import rclpy
     from rclpy.context import Context
@@ -93,8 +95,9 @@ def bench_recorder_node(seconds: float, folder: str) -> dict[str, float]:
     qos = QoSProfile(depth=SUBSCRIPTION_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
     publishers = [talker.create_publisher(JointState, topic, qos) for topic in TOPICS]
     recorder = RecorderNode(context=context, parameter_overrides=[
-        Parameter('output', value=os.path.join(folder, 'recorded')),
-        Parameter('topics', value=TOPICS), Parameter('discovery_period_s', value=0.05)])
+        Parameter('output', value=os.path.join(folder, f'recorded_{poll}')),
+        Parameter('topics', value=TOPICS), Parameter('discovery_period_s', value=0.05),
+        Parameter('poll_queues', value=poll)])
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(recorder)
     stop = threading.Event()
@@ -153,11 +156,12 @@ def main() -> None:
         bag = bench_bag_writer(data, folder)
         print(f'BagWriter.write_message:        {bag:10.0f} messages/s '
               f'({100.0 * bag / plain:.0f} % of the baseline)')
-        node = bench_recorder_node(options.seconds, folder)
-        print(f'RecorderNode in one process:    {node["recorded_per_s"]:10.0f} messages/s '
-              f'recorded, {node["published_per_s"]:.0f}/s published, '
-              f'{node["lost"]} of {node["published"]} lost, '
-              f'process CPU {node["cpu_percent"]:.0f} %')
+        for poll, label in ((True, 'polled queues'), (False, 'public callbacks')):
+            node = bench_recorder_node(options.seconds, folder, poll=poll)
+            print(f'RecorderNode, {label:<16}: {node["recorded_per_s"]:10.0f} messages/s '
+                  f'recorded, {node["published_per_s"]:.0f}/s published, '
+                  f'{node["lost"]} of {node["published"]} lost, '
+                  f'process CPU {node["cpu_percent"]:.0f} %')
 
 
 if __name__ == '__main__':

@@ -9,6 +9,9 @@ import sys
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from fault_tolerant_planner.nodes.recorder_node import (
+    adapted_qos, default_output_path, is_hidden_topic, offered_qos_from_profile, ParameterError,
+    RecorderNode)
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 import pytest
@@ -16,15 +19,11 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
+from ros_fixtures import child_env, private_context, SpinningExecutor, wait_until
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header, String
 import yaml
-
-from fault_tolerant_planner.nodes.recorder_node import (
-    adapted_qos, default_output_path, is_hidden_topic, offered_qos_from_profile, ParameterError,
-    RecorderNode)
-from ros_fixtures import child_env, private_context, SpinningExecutor, wait_until
 
 N = 25
 PREFIX = f'/rec_test_{os.getpid()}'
@@ -63,8 +62,12 @@ def _offered(channel) -> list:
     return yaml.safe_load(channel.metadata['offered_qos_profiles'])
 
 
-def test_records_three_topics_in_process(tmp_path):
-    """Three topics of three types are recorded completely, once, with their QoS."""
+@pytest.mark.parametrize('poll', [True, False])
+def test_records_three_topics_in_process(tmp_path, poll):
+    """Three topics of three types are recorded completely, once, with their QoS.
+
+    Both ways of taking messages: polled queues and one executor callback per message.
+    """
     bag = tmp_path / 'graph'
     sent = {topic: [] for topic in TYPES}
     with private_context() as context:
@@ -79,7 +82,8 @@ def test_records_three_topics_in_process(tmp_path):
         publishers[TEXT].publish(latched)
         sent[TEXT].append(latched)
         recorder = RecorderNode(context=context, parameter_overrides=[
-            Parameter('output', value=str(bag)), Parameter('discovery_period_s', value=0.05)])
+            Parameter('output', value=str(bag)), Parameter('discovery_period_s', value=0.05),
+            Parameter('poll_queues', value=poll)])
         executor = SpinningExecutor(context, [talker, recorder])
         try:
             wait_until(lambda: all(p.get_subscription_count() >= 1 for p in publishers.values()),

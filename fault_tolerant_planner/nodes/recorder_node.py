@@ -11,10 +11,13 @@ transient_local if every publisher is) and the publishers' profiles are stored a
 channel's ``offered_qos_profiles``. ``/rosout``, ``/parameter_events`` and hidden topics are
 skipped unless listed in ``topics``.
 
-The subscriptions are polled, not called back: they belong to a callback group that never
-runs, and a timer takes their queued messages (up to ``SUBSCRIPTION_DEPTH`` each) every
-``POLL_PERIOD_S``. The executor wakes up 100 times a second instead of once per message: at
-4 kHz that is about an eighth of the CPU. The log time is the middleware's reception time.
+With ``poll_queues`` (default) the subscriptions are polled, not called back: they belong to
+a callback group that never runs, and a timer takes their queued messages (up to
+``SUBSCRIPTION_DEPTH`` each) every ``POLL_PERIOD_S`` (:mod:`queue_polling`, the package's one
+use of a private rclpy path, with a version check). The executor wakes up 100 times a second
+instead of once per message. Where polling is not supported, or with ``poll_queues`` false,
+every message is an executor callback (public API). The log time is the middleware's
+reception time (the receive time of this process in the callback mode).
 The recorder's own publications (its ``diagnostics``) are not recorded.
 
 Run: ``ros2 run fault_tolerant_planner recorder_node --ros-args -p output:=runs/b``. With
@@ -43,12 +46,10 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-from rclpy.callback_groups import CallbackGroup
 from rclpy.context import Context
 from rclpy.duration import Duration
 from rclpy.exceptions import (
-    InvalidHandle, InvalidParameterTypeException, InvalidParameterValueException,
-    ParameterException)
+    InvalidParameterTypeException, InvalidParameterValueException, ParameterException)
 from rclpy.parameter import Parameter
 from rclpy.qos import (
     DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy)
@@ -58,6 +59,8 @@ from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.exit_codes import EXIT_OK, EXIT_RECORDING_FAILED
 from fault_tolerant_planner.nodes.node_support import PackageNode, run_node
 from fault_tolerant_planner.nodes.qos import PROFILES
+from fault_tolerant_planner.nodes.queue_polling import (
+    PolledGroup, polling_supported, take_queued)
 from fault_tolerant_planner.recording.bag_writer import BagWriter, RecordingError
 from fault_tolerant_planner.recording.message_definitions import ENCODING_UNKNOWN
 from fault_tolerant_planner.recording.message_types import import_message_type
@@ -125,13 +128,6 @@ def is_hidden_topic(topic: str) -> bool:
     return any(token.startswith('_') for token in topic.split('/'))
 
 
-class _PolledGroup(CallbackGroup):
-    """The callback group of polled subscriptions: the executor never waits on them."""
-
-    def can_execute(self, entity: object) -> bool:
-        return False
-
-
 class RecorderNode(PackageNode):
     """Record the topics of the graph into a rosbag2 MCAP bag folder.
 
@@ -162,9 +158,10 @@ class RecorderNode(PackageNode):
         self._warned: set[str] = set()
         self._write_errors = 0
         self._failure: RecordingError | None = None
-        self._polled = _PolledGroup()
+        self._polled = PolledGroup()
         try:
-            output, topic_list, discovery_period_s, flush_period_s = self._read_parameters()
+            (output, topic_list, discovery_period_s, flush_period_s,
+             self._poll) = self._read_parameters()
             self._explicit_topics = self._resolve_topics(topic_list)
             try:
                 self._writer = BagWriter(output, flush_period_s=flush_period_s)
@@ -196,7 +193,7 @@ class RecorderNode(PackageNode):
         """The write error that stopped the recording, or None."""
         return self._failure
 
-    def _read_parameters(self) -> tuple[str, list[str], float, float]:
+    def _read_parameters(self) -> tuple[str, list[str], float, float, bool]:
         period_range = FloatingPointRange(from_value=0.05, to_value=10.0, step=0.0)
         declarations = [
             ('output', '', ParameterDescriptor(
@@ -213,6 +210,9 @@ class RecorderNode(PackageNode):
                 description='Longest wall time an MCAP chunk stays open before it is '
                             'written to the file, s.', read_only=True,
                 floating_point_range=[period_range])),
+            ('poll_queues', True, ParameterDescriptor(
+                description='Take queued messages every 10 ms (fast) instead of one executor '
+                            'callback per message', read_only=True)),
         ]
         values = []
         for name, default, descriptor in declarations:
@@ -223,9 +223,9 @@ class RecorderNode(PackageNode):
                     ParameterException) as error:
                 raise ParameterError(name, str(error).splitlines()[0]) from None
             values.append(value)
-        output, topics, discovery_period_s, flush_period_s = values
+        output, topics, discovery_period_s, flush_period_s, poll = values
         return (output or default_output_path(), list(topics or []),
-                float(discovery_period_s), float(flush_period_s))
+                float(discovery_period_s), float(flush_period_s), bool(poll))
 
     def _resolve_topics(self, topics: list[str]) -> set[str]:
         resolved = set()
@@ -288,9 +288,17 @@ class RecorderNode(PackageNode):
         if definition.encoding == ENCODING_UNKNOWN:
             self._warn_once(f'definition:{topic}',
                             f'no message definition for {type_name}: {definition.error}')
-        self._subscribed[topic] = self.create_subscription(
-            message_type, topic, functools.partial(self._record, topic), qos, raw=True,
-            callback_group=self._polled)
+        subscription = self.create_subscription(
+            message_type, topic, functools.partial(self._on_message, topic), qos, raw=True,
+            callback_group=self._polled if self._poll else None)
+        if self._poll and not polling_supported(subscription):
+            self.destroy_subscription(subscription)
+            self._poll = False
+            self._warn_once('poll', 'queue polling is not supported by this rclpy: one '
+                                    'executor callback per message')
+            subscription = self.create_subscription(
+                message_type, topic, functools.partial(self._on_message, topic), qos, raw=True)
+        self._subscribed[topic] = subscription
         self.get_logger().info(
             f'recording {topic} [{type_name}] ({qos.reliability.name.lower()}, '
             f'{qos.durability.name.lower()})')
@@ -316,19 +324,17 @@ class RecorderNode(PackageNode):
         self._add_subscription(topic, type_name, qos, profiles, type_hash)
 
     def poll(self) -> None:
-        """Record the messages queued on every subscription (run by a timer)."""
+        """Record the messages queued on every polled subscription (run by a timer)."""
+        if not self._poll:
+            return
         for topic, subscription in list(self._subscribed.items()):
-            handle, message_type = subscription.handle, subscription.msg_type
-            for _ in range(SUBSCRIPTION_DEPTH):
-                try:
-                    with handle:
-                        taken = handle.take_message(message_type, True)
-                except InvalidHandle:  # destroyed after a write failure
-                    break
-                if taken is None:
-                    break
-                if not self._record(topic, *taken):
+            for data, info in take_queued(subscription, SUBSCRIPTION_DEPTH):
+                if not self._record(topic, data, info):
                     return
+
+    def _on_message(self, topic: str, data: bytes) -> None:
+        """Record one message delivered by the executor (the callback mode)."""
+        self._record(topic, data, None)
 
     def _record(self, topic: str, data: bytes, info: object) -> bool:
         """Write one message; return False once the recording has stopped."""
