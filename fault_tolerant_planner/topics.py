@@ -1,4 +1,5 @@
-"""Names and message types of the graph's topics and services: their one home.
+"""
+Names and message types of the graph's topics and services: their one home.
 
 Every name is relative, so a namespace (``-r __ns:=/arm1``) or a remap moves it. The message
 type is the ROS interface name (``package/msg/Name``) so that this module imports no rclpy or
@@ -11,10 +12,10 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class Topic:
-    """A topic of the graph: relative name and ROS interface type."""
+    """A topic of the graph: relative name and ROS interface type name."""
 
     name: str
-    type: str
+    type: str  # noqa: A003 - the ROS word for it
 
 
 JOINT_COMMANDS = Topic('joint_commands', 'sensor_msgs/msg/JointState')
@@ -50,6 +51,14 @@ STATUS = Topic('planner/status', 'diagnostic_msgs/msg/DiagnosticStatus')
 
 DIAGNOSTICS = Topic('diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')
 """All nodes: mode, c, locked set, jump, rejected input."""
+
+ROBOT_DESCRIPTION = Topic('robot_description', 'std_msgs/msg/String')
+"""robot_state_publisher or sim_arm (latched) -> nodes with ``arm_source: topic``: URDF text."""
+
+FORWARD_COMMANDS = Topic('forward_velocity_controller/commands', 'std_msgs/msg/Float64MultiArray')
+"""Planner -> a ros2_control ``JointGroupVelocityController`` (and sim_arm, monitor, with
+``command_interface: forward_velocity``): qd (rad/s) in the order of ``command_joints``. The
+default name; parameter ``command_topic`` moves it."""
 
 START_SERVICE = 'planner/start'
 """``std_srvs/srv/Trigger``: start the task (with ``autostart`` false)."""

@@ -1,25 +1,35 @@
-"""Fault monitor: turns lock reports on ``fault/joint_lock`` into the planner's locked set.
+"""
+Fault monitor: turns lock reports on ``fault/joint_lock`` into the planner's locked set.
 
 It also detects a lock with no report: a joint whose measured velocity stays near zero while
 its commanded velocity does not, for ``detection_ticks`` joint states in a row
 (:mod:`fault_tolerant_planner.core.lock_detector`). A stalled or silent command stream is never
 evidence of a lock: samples taken while commands are stale, just after a gap, or out of step
 with the joint state's stamp are ignored (and counted on ``diagnostics``).
+
+Its joints come from ``arm`` or a ``robot_description`` parameter or topic
+(:mod:`~fault_tolerant_planner.nodes.arm_source`; with the topic it ignores everything until a
+description arrives, and rejects a later one with other joints). It reads the commanded
+velocities where the planner publishes them: ``joint_commands``, or with ``command_interface:
+forward_velocity`` the Float64MultiArray of a ros2_control controller
+(:mod:`~fault_tolerant_planner.nodes.command_interface`).
 """
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from sensor_msgs.msg import JointState
-from std_msgs.msg import String
-
 from fault_tolerant_planner import topics
 from fault_tolerant_planner.core.arm_model import load_arm_model
 from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.lock_detector import LockDetector
+from fault_tolerant_planner.nodes import arm_source
+from fault_tolerant_planner.nodes.command_interface import (
+    declare_command_parameters, forward_velocity)
 from fault_tolerant_planner.nodes.conversions import (
     diagnostics, joint_positions, joint_state, MessageError)
 from fault_tolerant_planner.nodes.node_support import PackageNode, run_node
 from fault_tolerant_planner.nodes.qos import PROFILES
 from fault_tolerant_planner.paths import config_file
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, String
 
 NODE_NAME = 'fault_monitor'
 
@@ -32,7 +42,8 @@ class FaultMonitorNode(PackageNode):
     """Validates lock reports, records lock angles, publishes the locked set (latched)."""
 
     def __init__(self, **node_options) -> None:
-        """Declare parameters, load the arm's joint names, connect the topics.
+        """
+        Declare parameters, load the arm's joint names, connect the topics.
 
         :param node_options: passed to :class:`rclpy.node.Node` (context, overrides, ...).
         """
@@ -56,14 +67,21 @@ class FaultMonitorNode(PackageNode):
         settle_s = declare('settle_s', 0.1,
                            'Samples are ignored for this long after a gap in the commands, s',
                            floating_range=(0.0, 10.0))
-        self.joint_names = load_arm_model(config_file(arm_file)).joint_names
-        try:
-            self.detector = LockDetector(
-                len(self.joint_names), ticks=ticks, stuck_speed=stuck_speed,
-                command_speed=command_speed, command_fresh_s=fresh_s,
-                settle_s=settle_s) if detect else None
-        except ValueError as exc:
-            raise ConfigError('parameter command_speed', str(exc)) from None
+        self.arm_choice = arm_source.declare_arm_parameters(self, 'the arm parameter')
+        self.commands = declare_command_parameters(self)
+        self.detector_settings = {
+            'ticks': ticks, 'stuck_speed': stuck_speed, 'command_speed': command_speed,
+            'command_fresh_s': fresh_s, 'settle_s': settle_s} if detect else None
+        self.joint_names: tuple[str, ...] = ()
+        self.description = ''
+        self.rejected_descriptions = 0
+        self.detector = None
+        if self.arm_choice.source == arm_source.FILE:
+            self._use(load_arm_model(config_file(arm_file)))
+        elif self.arm_choice.source == arm_source.PARAMETER:
+            self._use(arm_source.description_arm(self.arm_choice.description, self.arm_choice,
+                                                 None, source='parameter robot_description'))
+            self.description = self.arm_choice.description
         self.latest_q = None
         self.locked: dict[str, float] = {}
         self.rejected = 0
@@ -78,13 +96,59 @@ class FaultMonitorNode(PackageNode):
                                  PROFILES[topics.JOINT_LOCK])
         self.create_subscription(JointState, topics.JOINT_STATES.name, self.on_state,
                                  PROFILES[topics.JOINT_STATES])
-        self.create_subscription(JointState, topics.JOINT_COMMANDS.name, self.on_command,
-                                 PROFILES[topics.JOINT_COMMANDS])
+        if self.commands.joint_state:
+            self.create_subscription(JointState, topics.JOINT_COMMANDS.name, self.on_command,
+                                     PROFILES[topics.JOINT_COMMANDS])
+        else:
+            self.create_subscription(Float64MultiArray, self.commands.topic,
+                                     self.on_forward_command,
+                                     PROFILES[topics.FORWARD_COMMANDS])
+        if self.arm_choice.source == arm_source.TOPIC:
+            self.create_subscription(String, topics.ROBOT_DESCRIPTION.name,
+                                     self.on_description, PROFILES[topics.ROBOT_DESCRIPTION])
         self.create_timer(1.0, self.on_diagnostics)
         self.publish_locked()
 
+    def _use(self, arm) -> None:
+        """
+        Watch the joints of ``arm``.
+
+        :raises ConfigError: command_joints is not a permutation of its joints, or the
+            detection settings are invalid.
+        """
+        order = self.commands.order(arm.joint_names)
+        try:
+            detector = (LockDetector(arm.n_joints, **self.detector_settings)
+                        if self.detector_settings is not None else None)
+        except ValueError as exc:
+            raise ConfigError('parameter command_speed', str(exc)) from None
+        self.joint_names, self.command_order, self.detector = arm.joint_names, order, detector
+        self.arm_values = arm_source.arm_values(arm, self.arm_choice.label())
+
+    def on_description(self, msg: String) -> None:
+        """Take the joints of the first valid ``robot_description``; keep them after."""
+        if msg.data == self.description:
+            return
+        try:
+            arm = arm_source.description_arm(msg.data, self.arm_choice, None,
+                                             source=f'topic {topics.ROBOT_DESCRIPTION.name}')
+            if self.joint_names and arm.joint_names != self.joint_names:
+                raise ConfigError('joints', f'{list(arm.joint_names)} differ from the '
+                                  f"watched arm's {list(self.joint_names)}")
+            if not self.joint_names:
+                self._use(arm)
+        except ConfigError as exc:
+            self.rejected_descriptions += 1
+            self.get_logger().error(f'{topics.ROBOT_DESCRIPTION.name} rejected: {exc}')
+            return
+        self.description = msg.data
+        self.get_logger().info(f'watching {arm.name} from {topics.ROBOT_DESCRIPTION.name}: '
+                               f'{list(self.joint_names)}')
+
     def on_state(self, msg: JointState) -> None:
         """Keep the latest measured configuration, for the lock angles."""
+        if not self.joint_names:
+            return
         try:
             self.latest_q, measured = joint_positions(msg, self.joint_names)
         except MessageError as exc:
@@ -104,8 +168,20 @@ class FaultMonitorNode(PackageNode):
     def _now_s(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
+    def on_forward_command(self, msg: Float64MultiArray) -> None:
+        """Pass a Float64MultiArray command to the detection (it carries no stamp)."""
+        if self.detector is None or not self.joint_names:
+            return
+        try:
+            commanded = forward_velocity(msg, self.command_order)
+        except MessageError:
+            return
+        self.detector.command(commanded, received_s=self._now_s())
+
     def on_command(self, msg: JointState) -> None:
         """Pass the commanded velocities to the detection (a bad command is no evidence)."""
+        if not self.joint_names:
+            return
         try:
             _, commanded = joint_positions(msg, self.joint_names, need_velocity=True)
         except MessageError:
@@ -149,14 +225,22 @@ class FaultMonitorNode(PackageNode):
     def on_diagnostics(self) -> None:
         """Report the locked set and the last event."""
         level = DiagnosticStatus.WARN if self.locked else DiagnosticStatus.OK
+        values = {'locked_joints': list(self.locked),
+                  'lock_angles_rad': list(self.locked.values()),
+                  'rejected_reports': self.rejected,
+                  'rejected_joint_states': self.rejected_states,
+                  'rejected_robot_descriptions': self.rejected_descriptions,
+                  'samples_ignored_stale_commands': (
+                      self.detector.ignored if self.detector else 0),
+                  'command_topic': self.commands.label()}
+        message = self.last_event
+        if self.joint_names:
+            values.update(self.arm_values)
+        else:
+            message, level = arm_source.WAITING, DiagnosticStatus.WARN
+            values['arm_source'] = self.arm_choice.label()
         self.diag_pub.publish(diagnostics(
-            self.get_clock().now().to_msg(), NODE_NAME, NODE_NAME, level,
-            self.last_event, {'locked_joints': list(self.locked),
-                              'lock_angles_rad': list(self.locked.values()),
-                              'rejected_reports': self.rejected,
-                              'rejected_joint_states': self.rejected_states,
-                              'samples_ignored_stale_commands': (
-                                  self.detector.ignored if self.detector else 0)}))
+            self.get_clock().now().to_msg(), NODE_NAME, NODE_NAME, level, message, values))
 
 
 def main(args: list[str] | None = None) -> int:

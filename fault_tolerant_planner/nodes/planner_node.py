@@ -1,4 +1,5 @@
-"""Planner node: compensated joint-velocity commands at a fixed rate.
+"""
+Planner node: compensated joint-velocity commands at a fixed rate.
 
 Commands are computed from the measured configuration; the planner switches to the reduced
 Jacobian when the fault monitor reports a lock. The task starts on ``planner/start``
@@ -6,27 +7,38 @@ Jacobian when the fault monitor reports a lock. The task starts on ``planner/sta
 subscriptions of ``joint_commands`` have matched (the arm, the fault monitor, the recorder:
 so that a recording holds the task from its first command). Until then the planner publishes
 nothing; after the task it commands zero velocity. Its state is latched on ``planner/status``.
+
+The arm is the scenario's, or comes from a ``robot_description`` parameter or topic
+(:mod:`~fault_tolerant_planner.nodes.arm_source`). With the topic, no task starts before a
+description has arrived (``planner/start`` says so, the status reads "waiting for
+robot_description"); a description that does not make a valid arm for the scenario is rejected
+with one line and the planner keeps waiting. Once the task is started (``planner/start`` or
+``autostart``), a different description is rejected: a task keeps the arm it started with.
+The commands go to ``joint_commands``, to a ros2_control ``JointGroupVelocityController``, or
+both (:mod:`~fault_tolerant_planner.nodes.command_interface`).
 """
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PointStamped
-import numpy as np
-from rcl_interfaces.msg import SetParametersResult
-from sensor_msgs.msg import JointState, TimeReference
-from std_msgs.msg import Float64
-from std_srvs.srv import Trigger
-
 from fault_tolerant_planner import topics
 from fault_tolerant_planner.core.coefficient_file import load_coefficient_file
 from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.feedback import DEFAULT_GAIN
 from fault_tolerant_planner.core.online_planner import Mode, OnlinePlanner
-from fault_tolerant_planner.core.scenario import load_scenario
+from fault_tolerant_planner.core.scenario import load_scenario, Scenario
+from fault_tolerant_planner.nodes import arm_source
+from fault_tolerant_planner.nodes.command_interface import (
+    declare_command_parameters, forward_message)
 from fault_tolerant_planner.nodes.conversions import (
     diagnostics, joint_positions, joint_state, MessageError, point_stamped, status, task_time)
 from fault_tolerant_planner.nodes.node_support import PackageNode, run_node
 from fault_tolerant_planner.nodes.qos import PROFILES
 from fault_tolerant_planner.paths import config_file
+from geometry_msgs.msg import PointStamped
+import numpy as np
+from rcl_interfaces.msg import SetParametersResult
+from sensor_msgs.msg import JointState, TimeReference
+from std_msgs.msg import Float64, Float64MultiArray, String
+from std_srvs.srv import Trigger
 
 NODE_NAME = 'planner'
 LEVELS = {Mode.INFEASIBLE: DiagnosticStatus.ERROR, Mode.STALE: DiagnosticStatus.ERROR,
@@ -44,7 +56,8 @@ class PlannerNode(PackageNode):
     """Thin ROS shell over :class:`~fault_tolerant_planner.core.online_planner.OnlinePlanner`."""
 
     def __init__(self, **node_options) -> None:
-        """Declare parameters, load scenario and c_k(t), connect topics; wait for the arm.
+        """
+        Declare parameters, load scenario and c_k(t), connect topics; wait for the arm.
 
         :param node_options: passed to :class:`rclpy.node.Node` (context, overrides, ...).
         """
@@ -73,51 +86,52 @@ class PlannerNode(PackageNode):
                                  f'{topics.START_SERVICE}')
         self.wait_for_subscribers = declare(
             'wait_for_subscribers', 0,
-            f'Start the task only once this many subscriptions of {topics.JOINT_COMMANDS.name}'
+            'Start the task only once this many subscriptions of the command topics (summed)'
             ' have matched', integer_range=(0, 100))
+        self.arm_choice = arm_source.declare_arm_parameters(self, "the scenario's arm file")
+        self.commands = declare_command_parameters(self)
+        self.ck_file, self.c_constant, self.feedback_gain = ck_file, c_constant, feedback_gain
         if not scenario_file:
             raise ConfigError('parameter scenario', 'must name a scenario file')
-        scenario = load_scenario(config_file(scenario_file))
-        path = scenario.path()
+        self.scenario_path = config_file(scenario_file)
+        scenario = load_scenario(self.scenario_path,
+                                 check_task=self.arm_choice.source == arm_source.FILE)
+        self.file_arm = scenario.arm
         self.task_name = scenario.name
         if abs(self.rate_hz * scenario.control_interval - 1.0) > 1e-9:
             self.get_logger().warning(
                 f"rate_hz {self.rate_hz} differs from the scenario's control interval "
                 f'{scenario.control_interval} s that c_k(t) was made for')
-        if ck_file:
-            ck = load_coefficient_file(config_file(ck_file), scenario=scenario)
-            coefficient, self.c_source = ck.function, f'c_k(t) from {ck_file}'
-            self.compensation_warning = (
-                f'{ck_file} is marked no gain: its c(t) does not beat c = 0 (written with '
-                '--allow-no-gain, for study)' if ck.no_gain else '')
-        else:
-            coefficient = (lambda t: c_constant)
-            self.c_source = f'constant c = {c_constant}'
-            self.compensation_warning = (
-                'no c_k(t) file (parameter coefficient_file): compensation is off'
-                if c_constant == 0.0 else
-                f'no c_k(t) file (parameter coefficient_file): constant c = {c_constant}')
-        self.joint_names = scenario.arm.joint_names
-        try:
-            self.planner = OnlinePlanner(scenario.arm, path, coefficient,
-                                         period_s=1.0 / self.rate_hz,
-                                         feedback_gain=feedback_gain)
-        except ValueError as exc:
-            raise ConfigError('parameter feedback_gain', str(exc)) from None
+        self.planner = None
+        self.joint_names: tuple[str, ...] = ()
+        self.description = ''
+        self.pending_locked = None
+        self.c_source, self.compensation_warning = '', ''
+        if self.arm_choice.source == arm_source.FILE:
+            self._use(scenario)
+        elif self.arm_choice.source == arm_source.PARAMETER:
+            self._use(self._scenario_of(self.arm_choice.description,
+                                        'parameter robot_description'))
+            self.description = self.arm_choice.description
         self.q = None
         self.q_stamp = None
         self.q_received_ns = None
-        self.rejected = {'joint_states': 0, 'locked_joints': 0}
+        self.rejected = {'joint_states': 0, 'locked_joints': 0, 'robot_descriptions': 0}
         self.state = IDLE
-        self.state_reason = 'waiting for the first joint state'
+        self.state_reason = ('waiting for the first joint state' if self.planner is not None
+                             else arm_source.WAITING)
         self.start_requested = self.autostart
         self.tick = 0
         self.last = None
         self.last_mode = None
         self.last_jump = None
         publisher = self.counting_publisher
-        self.command_pub = publisher(JointState, topics.JOINT_COMMANDS.name,
-                                     PROFILES[topics.JOINT_COMMANDS])
+        self.command_pub = (publisher(JointState, topics.JOINT_COMMANDS.name,
+                                      PROFILES[topics.JOINT_COMMANDS])
+                            if self.commands.joint_state else None)
+        self.forward_pub = (publisher(Float64MultiArray, self.commands.topic,
+                                      PROFILES[topics.FORWARD_COMMANDS])
+                            if self.commands.forward else None)
         self.desired_pub = publisher(PointStamped, topics.DESIRED_POSITION.name,
                                      PROFILES[topics.DESIRED_POSITION])
         self.actual_pub = publisher(PointStamped, topics.ACTUAL_POSITION.name,
@@ -135,17 +149,94 @@ class PlannerNode(PackageNode):
                                  PROFILES[topics.JOINT_STATES])
         self.create_subscription(JointState, topics.LOCKED_JOINTS.name, self.on_locked,
                                  PROFILES[topics.LOCKED_JOINTS])
+        if self.arm_choice.source == arm_source.TOPIC:
+            self.create_subscription(String, topics.ROBOT_DESCRIPTION.name,
+                                     self.on_description, PROFILES[topics.ROBOT_DESCRIPTION])
         self.create_service(Trigger, topics.START_SERVICE, self.on_start)
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.create_timer(1.0 / self.rate_hz, self.on_tick)
         self.create_timer(1.0, self.on_diagnostics)
         self.publish_status()
+        if self.planner is None:
+            self.get_logger().info(f'planning {scenario.name} at {self.rate_hz} Hz: '
+                                   f'{arm_source.WAITING}')
+        else:
+            self._log_plan()
+
+    def _log_plan(self) -> None:
         self.get_logger().info(
-            f'planning {scenario.name} at {self.rate_hz} Hz with {self.c_source}; '
+            f'planning {self.task_name} at {self.rate_hz} Hz with {self.c_source} for '
+            f'{self.arm_choice.label()} arm {self.arm_values["arm"]} '
+            f'({len(self.joint_names)} joints, tip {self.arm_values["tip_link"]}), commands on '
+            f'{self.commands.label()}; '
             + ('starts at the first joint state' if self.autostart else
                f'waiting for {topics.JOINT_STATES.name} and a call of {topics.START_SERVICE}'))
         if self.compensation_warning:
             self.get_logger().warning(self.compensation_warning)
+
+    def _scenario_of(self, text: str, source: str) -> Scenario:
+        """
+        Return the scenario with the arm of a URDF description (see :mod:`arm_source`).
+
+        :raises ConfigError: the description makes no valid arm for the scenario.
+        """
+        arm = arm_source.description_arm(text, self.arm_choice, self.file_arm, source=source)
+        return load_scenario(self.scenario_path, arm=arm)
+
+    def _use(self, scenario: Scenario) -> None:
+        """
+        Plan ``scenario`` (its arm, c_k(t), command order); nothing changes on an error.
+
+        :raises ConfigError: c_k(t) made for another arm or path, command_joints not a
+            permutation of the arm's joints, an invalid feedback gain.
+        """
+        if self.ck_file:
+            ck = load_coefficient_file(config_file(self.ck_file), scenario=scenario)
+            coefficient, c_source = ck.function, f'c_k(t) from {self.ck_file}'
+            warning = (f'{self.ck_file} is marked no gain: its c(t) does not beat c = 0 '
+                       '(written with --allow-no-gain, for study)' if ck.no_gain else '')
+        else:
+            c_constant = self.c_constant
+            coefficient = (lambda t: c_constant)
+            c_source = f'constant c = {c_constant}'
+            warning = ('no c_k(t) file (parameter coefficient_file): compensation is off'
+                       if c_constant == 0.0 else
+                       f'no c_k(t) file (parameter coefficient_file): constant c = {c_constant}')
+        order = self.commands.order(scenario.arm.joint_names)
+        try:
+            planner = OnlinePlanner(scenario.arm, scenario.path(), coefficient,
+                                    period_s=1.0 / self.rate_hz,
+                                    feedback_gain=self.feedback_gain)
+        except ValueError as exc:
+            raise ConfigError('parameter feedback_gain', str(exc)) from None
+        self.planner, self.command_order = planner, order
+        self.c_source, self.compensation_warning = c_source, warning
+        self.joint_names = scenario.arm.joint_names
+        self.arm_values = arm_source.arm_values(scenario.arm, self.arm_choice.label())
+        self.q = None
+
+    def on_description(self, msg: String) -> None:
+        """Take the arm of a ``robot_description``; refuse a change once the task started."""
+        if msg.data == self.description:
+            return
+        if self.planner is not None and (self.state != IDLE or self.start_requested):
+            self.rejected['robot_descriptions'] += 1
+            self.get_logger().error(
+                f'{topics.ROBOT_DESCRIPTION.name} changed while the task is {self.state}: '
+                'rejected; the task keeps the arm it started with')
+            return
+        try:
+            self._use(self._scenario_of(msg.data, f'topic {topics.ROBOT_DESCRIPTION.name}'))
+        except ConfigError as exc:
+            self.rejected['robot_descriptions'] += 1
+            self.get_logger().error(f'{topics.ROBOT_DESCRIPTION.name} rejected: {exc}')
+            return
+        self.description = msg.data
+        self.state_reason = 'waiting for the first joint state'
+        self._log_plan()
+        if self.pending_locked is not None:
+            self.on_locked(self.pending_locked)
+        self.publish_status()
 
     def on_set_parameters(self, parameters) -> SetParametersResult:
         """Accept a run-time change of ``feedback_gain`` or ``state_timeout_s`` if valid."""
@@ -158,7 +249,9 @@ class PlannerNode(PackageNode):
                         f'{self.rate_hz} Hz)'))
         for parameter in parameters:
             if parameter.name == 'feedback_gain':
-                self.planner.feedback_gain = float(parameter.value)
+                self.feedback_gain = float(parameter.value)
+                if self.planner is not None:
+                    self.planner.feedback_gain = self.feedback_gain
             elif parameter.name == 'state_timeout_s':
                 self.state_timeout_s = float(parameter.value)
             if parameter.name in RUNTIME_PARAMETERS:
@@ -168,15 +261,17 @@ class PlannerNode(PackageNode):
     def on_start(self, request: Trigger.Request, response: Trigger.Response
                  ) -> Trigger.Response:
         """Start the task (``planner/start``); refused while it runs or after it ended."""
-        matched = self.command_pub.get_subscription_count()
-        if self.state == MOVING or self.start_requested:
+        matched = self._matched()
+        if self.planner is None:
+            response.success, response.message = False, arm_source.WAITING
+        elif self.state == MOVING or self.start_requested:
             response.success, response.message = False, 'the task is already running'
         elif self.state == DONE:
             response.success, response.message = False, 'the task is done; restart the node'
         elif matched < self.wait_for_subscribers:
             response.success = False
             response.message = (f'waiting for {self.wait_for_subscribers} subscribers of '
-                                f'{topics.JOINT_COMMANDS.name} ({matched} matched)')
+                                f'{self.commands.label()} ({matched} matched)')
         else:
             self.start_requested = True
             response.success = True
@@ -185,8 +280,15 @@ class PlannerNode(PackageNode):
             self.get_logger().info(response.message)
         return response
 
+    def _matched(self) -> int:
+        """Return the subscriptions matched by the command publishers, summed."""
+        return sum(pub.get_subscription_count() for pub in (self.command_pub, self.forward_pub)
+                   if pub is not None)
+
     def on_state(self, msg: JointState) -> None:
-        """Keep the latest measured configuration."""
+        """Keep the latest measured configuration (none before the arm is known)."""
+        if self.planner is None:
+            return
         try:
             self.q, _ = joint_positions(msg, self.joint_names)
         except MessageError as exc:
@@ -198,7 +300,8 @@ class PlannerNode(PackageNode):
         self.q_received_ns = self.get_clock().now().nanoseconds
 
     def _measurement_age_s(self, now) -> float:
-        """Age of the latest joint state, s.
+        """
+        Age of the latest joint state, s.
 
         From its stamp, or from its receive time where the stamp is unset or implausible
         (zero, in the future, or older than the stale timeout).
@@ -211,6 +314,9 @@ class PlannerNode(PackageNode):
 
     def on_locked(self, msg: JointState) -> None:
         """Switch to the reduced Jacobian of the reported locked set from the next tick."""
+        if self.planner is None:
+            self.pending_locked = msg
+            return
         unknown = [n for n in msg.name if n not in self.joint_names]
         if unknown or len(set(msg.name)) != len(msg.name):
             self.rejected['locked_joints'] += 1
@@ -234,13 +340,12 @@ class PlannerNode(PackageNode):
 
     def on_tick(self) -> None:
         """Compute and publish one command (nothing until the first joint state)."""
-        if self.q is None:
+        if self.planner is None or self.q is None:
             return
         now = self.get_clock().now()
         age_s = (now.nanoseconds - self.q_received_ns) * 1e-9
         if self.state == IDLE:
-            if not (self.start_requested and self.command_pub.get_subscription_count()
-                    >= self.wait_for_subscribers):
+            if not (self.start_requested and self._matched() >= self.wait_for_subscribers):
                 return
             self._set_state(MOVING, f'{self.task_name} started')
         if age_s > self.state_timeout_s:
@@ -262,8 +367,11 @@ class PlannerNode(PackageNode):
         self._publish(command, now.to_msg())
 
     def _publish(self, command, stamp) -> None:
-        self.command_pub.publish(joint_state(self.joint_names, command.position,
-                                             command.velocity, stamp))
+        if self.command_pub is not None:
+            self.command_pub.publish(joint_state(self.joint_names, command.position,
+                                                 command.velocity, stamp))
+        if self.forward_pub is not None:
+            self.forward_pub.publish(forward_message(command.velocity, self.command_order))
         self.time_pub.publish(task_time(stamp, command.time, command.mode))
         self.desired_pub.publish(point_stamped(command.desired_position, stamp, self.frame_id))
         # Stamped with the measurement's time: desired(t) vs actual(t) at the same instant.
@@ -281,9 +389,14 @@ class PlannerNode(PackageNode):
         self.last = command
 
     def _status_values(self) -> dict:
-        values = {'state': self.state, 'task': self.task_name, 'reason': self.state_reason,
-                  'c_source': self.c_source,
-                  'compensation': self.compensation_warning or 'on'}
+        values = {'state': self.state, 'task': self.task_name, 'reason': self.state_reason}
+        if self.planner is None:
+            values.update({'arm_source': self.arm_choice.label(), 'arm': arm_source.WAITING})
+            return values
+        values.update(self.arm_values)
+        values.update({'c_source': self.c_source,
+                       'compensation': self.compensation_warning or 'on',
+                       'command_topics': self.commands.label()})
         if self.last is not None:
             values.update({'mode': self.last.mode, 'task_time_s': self.last.time,
                            'c': self.last.c,
@@ -310,7 +423,8 @@ class PlannerNode(PackageNode):
             if self.last.scale < 1.0:
                 level = max(level, DiagnosticStatus.WARN)
         values.update({'rejected_joint_states': self.rejected['joint_states'],
-                       'rejected_locked_sets': self.rejected['locked_joints']})
+                       'rejected_locked_sets': self.rejected['locked_joints'],
+                       'rejected_robot_descriptions': self.rejected['robot_descriptions']})
         if any(self.rejected.values()) or self.compensation_warning:
             level = max(level, DiagnosticStatus.WARN)
         if self.compensation_warning:

@@ -1,13 +1,13 @@
 """QoS profiles of the graph's topics (names and types: :mod:`fault_tolerant_planner.topics`)."""
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
 from fault_tolerant_planner import topics
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 STREAM = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                     reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.VOLATILE)
-"""joint_commands and joint_states: reliable, volatile, depth 10."""
+"""joint_commands, joint_states, forward_velocity_controller/commands: reliable, volatile,
+depth 10 (what a ros2_control controller subscribes with, the system default)."""
 
 EVENT = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                    reliability=ReliabilityPolicy.RELIABLE,
@@ -17,7 +17,8 @@ EVENT = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
 LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
-"""planner/locked_joints, planner/velocity_jump: the latest, for late joiners."""
+"""planner/locked_joints, planner/velocity_jump, robot_description: the latest, for late
+joiners (robot_state_publisher offers robot_description so)."""
 
 HISTORY = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                      reliability=ReliabilityPolicy.RELIABLE,
@@ -34,5 +35,6 @@ PROFILES = {
     topics.LOCKED_JOINTS: LATCHED, topics.VELOCITY_JUMP: LATCHED, topics.STATUS: HISTORY,
     topics.DESIRED_POSITION: REPORT, topics.ACTUAL_POSITION: REPORT,
     topics.COEFFICIENT: REPORT, topics.TASK_TIME: REPORT, topics.DIAGNOSTICS: REPORT,
+    topics.ROBOT_DESCRIPTION: LATCHED, topics.FORWARD_COMMANDS: STREAM,
 }
 """The profile each package topic is published with (the recorder subscribes with it)."""
