@@ -1,4 +1,5 @@
-"""How long the middleware holds messages back while other processes join the graph.
+r"""
+How long the middleware holds messages back while other processes join the graph.
 
 Launches the four nodes as ``ros2 launch`` does (``test/session_support.py``), runs the 12 s
 task and, meanwhile, starts ``--joins`` short-lived processes that join the graph the way a
@@ -24,11 +25,11 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / 'test'))
 
-from conftest import unique_domain_id  # noqa: E402 (after the path)
-from fault_tolerant_planner.tools.log_reader import read_messages  # noqa: E402,I100
+from conftest import unique_domain_id  # noqa: E402,I100 (after the path)
+from fault_tolerant_planner.tools.log_reader import read_messages  # noqa: E402
 from session_support import Session  # noqa: E402
 
-CLI_LIKE = textwrap.dedent('''
+CLI_LIKE = textwrap.dedent("""
     import time
     import rclpy
     from std_msgs.msg import String
@@ -40,7 +41,7 @@ CLI_LIKE = textwrap.dedent('''
     publisher.publish(String(data='x'))
     node.destroy_node()
     rclpy.shutdown()
-''')
+""")
 
 
 def run(folder: Path, joins: int) -> dict[str, float]:

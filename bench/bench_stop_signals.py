@@ -1,4 +1,5 @@
-"""Stop every node at a random moment, many times: how many stops end cleanly.
+r"""
+Stop every node at a random moment, many times: how many stops end cleanly.
 
 Each round launches the four nodes as ``ros2 launch`` does (``test/session_support.py``) on a
 2 s task (so stops from 0.1 s to 5 s fall before, during and after it) and sends each node

@@ -1,4 +1,5 @@
-"""A ROS session as users run it, emulated without ros2cli (which is not on PyPI).
+"""
+A ROS session as users run it, emulated without ros2cli (which is not on PyPI).
 
 - ``ros2 launch fault_tolerant_planner bringup.launch.py [namespace:=ns]`` = the four
   executables of the venv (what ``ros2 run`` starts), each in its own process group, with
@@ -21,13 +22,12 @@ import sys
 import textwrap
 import time
 
-from mcap.reader import make_reader
-import yaml
-
 from conftest import unique_domain_id
 from fault_tolerant_planner.core.kinematics import forward_kinematics
 from fault_tolerant_planner.core.scenario import load_scenario
+from mcap.reader import make_reader
 from ros_fixtures import REPO
+import yaml
 
 EXECUTABLES = ('recorder_node', 'fault_monitor_node', 'planner_node', 'sim_arm_node')
 CONFIG = Path(REPO) / 'config'
@@ -48,7 +48,8 @@ class Session:
 
     def __init__(self, folder: Path, domain_id: int, *, namespace: str = '',
                  params_file: Path = PARAMS_FILE, extra: dict | None = None) -> None:
-        """Prepare a session in ``folder`` (the working directory of every node).
+        """
+        Prepare a session in ``folder`` (the working directory of every node).
 
         :param extra: per executable, further ``--ros-args`` arguments (``-p``, ``-r``).
         """
@@ -62,7 +63,7 @@ class Session:
         return self.folder / f'{executable}.counts.json'
 
     def log(self, executable: str) -> str:
-        """What ``executable`` printed so far."""
+        """Return what ``executable`` printed so far."""
         return (self.folder / f'{executable}.log').read_text(errors='replace')
 
     def start(self, executables=EXECUTABLES) -> None:
@@ -84,7 +85,7 @@ class Session:
         os.killpg(self.processes[executable].pid, signum)
 
     def alive(self) -> set[str]:
-        """The executables still running."""
+        """Return the executables still running."""
         return {name for name, p in self.processes.items() if p.poll() is None}
 
     def stop(self, order=('fault_monitor_node', 'planner_node', 'sim_arm_node',
@@ -101,11 +102,11 @@ class Session:
         return {name: p.returncode for name, p in self.processes.items()}
 
     def bags(self) -> list[Path]:
-        """The bag folders the recorder made in the working directory."""
+        """Return the bag folders the recorder made in the working directory."""
         return sorted(self.folder.glob('rosbag2_*'))
 
 
-PUB_ONCE = textwrap.dedent('''
+PUB_ONCE = textwrap.dedent("""
     import sys, time
     import rclpy
     from std_msgs.msg import String
@@ -122,7 +123,7 @@ PUB_ONCE = textwrap.dedent('''
     node.destroy_node()
     rclpy.shutdown()
     sys.exit(0 if matched else 1)
-''')
+""")
 
 
 def topic_pub_once(topic: str, data: str, env: dict, *, wait_matching: int = 1) -> int:
@@ -158,7 +159,8 @@ def _short_task_params(tmp_path):
 
 def stop_at_random_moments(folder, rounds: int, *, seed: int, earliest_s: float,
                            latest_s: float = 5.0, parallel: int = 2) -> list[dict]:
-    """Launch the four nodes ``rounds`` times; stop each at its own random moment.
+    """
+    Launch the four nodes ``rounds`` times; stop each at its own random moment.
 
     Rounds run ``parallel`` at a time, each on its own ROS domain.
 

@@ -1,4 +1,5 @@
-"""A real ROS session: launch under a namespace, start, inject a lock, stall, Ctrl-C.
+"""
+A real ROS session: launch under a namespace, start, inject a lock, stall, Ctrl-C.
 
 Each test emulates what the ROS 2 command-line client does (see :mod:`session_support`) and
 asserts counts and states: exit codes, every command in the bag, no joint locked by a stall.
@@ -8,20 +9,19 @@ import json
 import signal
 import time
 
+from conftest import unique_domain_id
 from diagnostic_msgs.msg import DiagnosticStatus
+from fault_tolerant_planner import topics
+from fault_tolerant_planner.nodes.qos import PROFILES
 import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState, TimeReference
-from std_srvs.srv import Trigger
-import yaml
-
-from conftest import unique_domain_id
-from fault_tolerant_planner import topics
-from fault_tolerant_planner.nodes.qos import PROFILES
 from session_support import (
     bag_counts, EXECUTABLES, PARAMS_FILE, Session, stop_at_random_moments, topic_pub_once)
+from std_srvs.srv import Trigger
+import yaml
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
@@ -46,13 +46,13 @@ class Watcher:
         self.start_client = self.node.create_client(Trigger, topics.START_SERVICE)
 
     def state(self) -> str | None:
-        """The planner's latest task state."""
+        """Return the planner's latest task state."""
         if not self.status:
             return None
         return {v.key: v.value for v in self.status[-1].values}['state']
 
     def task_time(self) -> float:
-        """The latest task time of a moving tick, s (-1 before the task)."""
+        """Return the latest task time of a tick, s (-1 before the task)."""
         moving = self.ticks
         return (moving[-1].time_ref.sec + moving[-1].time_ref.nanosec * 1e-9) if moving else -1
 
@@ -116,8 +116,8 @@ def test_a_launch_under_a_namespace_records_the_task_and_a_lock_published_once(
                            session)
     finally:
         codes = session.stop()
-    assert codes == {name: 0 for name in EXECUTABLES}, {n: session.log(n)[-1500:]
-                                                         for n in EXECUTABLES}
+    logs = {n: session.log(n)[-1500:] for n in EXECUTABLES}
+    assert codes == {name: 0 for name in EXECUTABLES}, logs
     planner_log = session.log('planner_node')
     assert 'c_k(t) from ck_scenario_4_3_joint_2.yaml' in planner_log        # nodes.yaml applied
     assert 'compensation is off' not in planner_log
@@ -136,8 +136,8 @@ def test_a_launch_under_a_namespace_records_the_task_and_a_lock_published_once(
     assert meta['rosbag2_bagfile_information']['message_count'] == sum(recorded.values())
 
 
-def test_without_a_c_of_t_file_the_planner_says_compensation_is_off(tmp_path,
-                                                                   watcher_factory):
+def test_without_a_c_of_t_file_the_planner_says_compensation_is_off(
+        tmp_path, watcher_factory):
     params = yaml.safe_load(PARAMS_FILE.read_text())
     params['/**/planner']['ros__parameters']['coefficient_file'] = ''
     params_file = tmp_path / 'nodes.yaml'

@@ -1,4 +1,5 @@
-"""Take the queued messages of raw subscriptions without one executor callback per message.
+"""
+Take the queued messages of raw subscriptions without one executor callback per message.
 
 Why this exists: the recorder must keep up with 4 topics at 1 kHz with nothing lost. Through
 the executor, every message costs a callback dispatch (about 220 µs in rclpy 7.1 on this
@@ -47,7 +48,8 @@ class PolledGroup(CallbackGroup):
 
 
 def take_queued(subscription, limit: int) -> Iterator[tuple[bytes, dict]]:
-    """Yield up to ``limit`` queued ``(serialized message, message info)`` of a raw subscription.
+    """
+    Yield up to ``limit`` queued ``(serialized message, message info)`` of a raw subscription.
 
     Stops early when the queue is empty or the subscription was destroyed.
     """

@@ -1,4 +1,5 @@
-"""Which topics of a log the review reads: joint states, commands and the planner's topics.
+"""
+Which topics of a log the review reads: joint states, commands and the planner's topics.
 
 Names given without a leading ``/`` are resolved in ``--namespace``. Without ``--namespace`` the
 namespace is that of the joint-states topic, and the package's other topics (the lock message,
@@ -11,8 +12,6 @@ read through its only Float64MultiArray or JointTrajectory topic.
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from fault_tolerant_planner import topics as package
 from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.errors import PlannerError
@@ -20,6 +19,7 @@ from fault_tolerant_planner.tools.joint_series import (
     COMMAND_TYPES, differentiate, FLOAT64_ARRAY, has_velocities, joint_series, JOINT_STATE,
     JOINT_TRAJECTORY, JointSeries, use_stamps)
 from fault_tolerant_planner.tools.log_reader import LoggedMessage
+import numpy as np
 
 NO_COMMANDS = 'none'   # --commands none: read no commands
 # The package's JointState topics that are not measurements.
@@ -37,7 +37,8 @@ class ReviewError(PlannerError, ValueError):
 
 @dataclass(frozen=True)
 class ReviewOptions:
-    """What to read.
+    """
+    What to read.
 
     :ivar joint_states: measured JointState topic (None: ``joint_states`` or the only one).
     :ivar commands: command topic (None: ``joint_commands`` or the only array/trajectory
@@ -59,7 +60,8 @@ class ReviewOptions:
 
 @dataclass
 class JointTopics:
-    """The joint topics read: states, commands (None), time base, namespace, planner's topics.
+    """
+    The joint topics read: states, commands (None), time base, namespace, planner's topics.
 
     ``planner`` maps the keys of ``PLANNER_TOPICS`` to their decoded messages (empty lists
     for absent topics), and ``stamped`` to whether header stamps are the time base.
@@ -222,8 +224,8 @@ def _planner_topics(log, namespace: str, search_parents: bool, notes: list[str])
             name = resolve_topic(topic.name, space)
             if name not in log.topic_types:
                 continue
-            if log.topic_types[name] != topic.type:
-                notes.append(f'{name} is {log.topic_types[name]}, not {topic.type}: not used')
+            if log.topic_types[name] != topic.type_name:
+                notes.append(f'{name} is {log.topic_types[name]}, not {topic.type_name}: not used')
             else:
                 found[key] = log.decode(name)
             break
