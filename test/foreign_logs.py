@@ -1,4 +1,5 @@
-"""Logs of a robot that is not this package's, written by mcap-ros2-support and by rosbags.
+"""
+Logs of a robot that is not this package's, written by mcap-ros2-support and by rosbags.
 
 :func:`two_lock_run` makes the records of a four-joint arm (joint names of its own, no arm
 model of the package) driven at 20 Hz, whose joint states come at 100 Hz, with two locks: the
@@ -15,9 +16,8 @@ turn them into an MCAP file (mcap-ros2-support), a rosbag2 folder (rosbags, MCAP
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from fault_tolerant_planner.recording import BagWriter, get_message_definition
+import numpy as np
 
 T0_NS = 1_750_000_000_000_000_000
 JOINTS = ('shoulder_pan', 'shoulder_lift', 'elbow', 'wrist_1')
@@ -40,7 +40,8 @@ TIME_REFERENCE = 'sensor_msgs/msg/TimeReference'
 
 @dataclass
 class Run:
-    """The records of a run and what the review must find in them.
+    """
+    The records of a run and what the review must find in them.
 
     :ivar records: (log time ns, topic, type name, message dict), in log-time order.
     :ivar commanded: per lock, the switch command minus the one before, rad/s.
@@ -79,7 +80,8 @@ def commanded_velocity() -> np.ndarray:
 def two_lock_run(commands: str = 'joint_state', namespace: str = '/robot1',
                  seed: int = 7, first_tick: int = 0, task_time: bool = False,
                  noise_std: float = 0.0) -> Run:
-    """Make the records of the run (see the module).
+    """
+    Make the records of the run (see the module).
 
     ``commands`` is a key of COMMAND_TOPICS or ``none``. Ticks before ``first_tick`` are not
     recorded (a recording that started late);

@@ -2,12 +2,11 @@
 
 from pathlib import Path
 
+from fault_tolerant_planner.recording import BagWriter, get_message_definition
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from mcap_ros2.writer import Writer
 import numpy as np
-
-from fault_tolerant_planner.recording import BagWriter, get_message_definition
 
 T0_NS = 1_700_000_000_000_000_000
 STATE_OFFSETS_S = (0.005, 0.015, 0.025, 0.035, 0.045)   # joint states within a tick, s
@@ -29,7 +28,8 @@ def _joint_state(t_ns: int, names: list[str], order: list[int], position: np.nda
 
 def write_foreign_mcap(path: Path, run, joint_names: tuple[str, ...], *, lock_joint: str,
                        namespace: str = '/arm') -> None:
-    """Write an mcap-ros2-support file of a simulated run (see ``trajectory.simulate``).
+    """
+    Write an mcap-ros2-support file of a simulated run (see ``trajectory.simulate``).
 
     Commands at every tick s (t_s = s dt) carry qd_{s+1}, the velocity of (t_s, t_{s+1}];
     five joint states per tick (at ``STATE_OFFSETS_S``) carry the same velocity and the
@@ -69,7 +69,8 @@ def write_foreign_mcap(path: Path, run, joint_names: tuple[str, ...], *, lock_jo
 
 def write_plain_bag(folder: Path, *, ticks: int, period_s: float, dropped_tick: int,
                     offset_m: np.ndarray) -> dict:
-    """Write a lock-free BagWriter bag of a two-joint arm (joints ``a``, ``b``), 20 Hz-like.
+    """
+    Write a lock-free BagWriter bag of a two-joint arm (joints ``a``, ``b``), 20 Hz-like.
 
     Commands at every tick but ``dropped_tick``; one joint state per tick; the planner's
     desired points on a line and actual points at desired + offset_m * sin(tick);

@@ -1,14 +1,16 @@
 """The main job end to end: four node processes, a lock injected on a topic, MCAP recorded."""
 
-import numpy as np
-import pytest
-import yaml
-from mcap.reader import make_reader
-from mcap_ros2.decoder import DecoderFactory
-from rosbags.highlevel import AnyReader
-
 from fault_tolerant_planner.core.coefficient_file import load_coefficient_file
 from fault_tolerant_planner.core.delayed_lock import simulate_loop
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+import yaml
+
+# Every test reads the demo runs (conftest.demo_runs: two closed-loop runs of the ROS graph).
+pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
 
 def test_commands_at_20_hz_and_clean_exit(demo_runs):

@@ -5,15 +5,13 @@ import json
 import subprocess
 import sys
 
-import numpy as np
-from PIL import Image
-import pytest
-
+from conftest import CONFIG, ros_child_env, unique_domain_id
 from fault_tolerant_planner.core.trajectory import simulate
 from fault_tolerant_planner.tools import log_reader
 from fault_tolerant_planner.tools.cli import main
-
-from conftest import CONFIG, ros_child_env, unique_domain_id
+import numpy as np
+from PIL import Image
+import pytest
 from review_fixtures import (
     by_name, decoded, LOCK_BEFORE_TICK_S, RECEIVE_DELAY_NS, write_foreign_mcap, write_plain_bag,
     write_string_bag)
@@ -53,7 +51,8 @@ def task_time_origin_ns(bag) -> int:
 
 
 def raw_task_time(bag, index: int) -> tuple[int, float]:
-    """Return the planner's tick and task time (s) of the command at ``index`` of the bag.
+    """
+    Return the planner's tick and task time (s) of the command at ``index`` of the bag.
 
     From planner/task_time, matched by stamp, read with mcap-ros2-support.
     """
@@ -66,7 +65,8 @@ def raw_task_time(bag, index: int) -> tuple[int, float]:
 
 def simulated_jump(folder, switch_tick: int, lock_time_s: float, c0: bool, tmp_path,
                    summary) -> np.ndarray:
-    """``ftplanner simulate`` of the same lock: qd_{f+1} - qd_f at the switch from its CSV.
+    """
+    ``ftplanner simulate`` of the same lock: qd_{f+1} - qd_f at the switch from its CSV.
 
     The lock is in the tick during which the lock message came (its task time), the switch
     when the planner made it, with the planner's feedback gain (rad/s).
@@ -83,6 +83,8 @@ def simulated_jump(folder, switch_tick: int, lock_time_s: float, c0: bool, tmp_p
 
 
 @pytest.mark.parametrize('name', ['compensated', 'c0'])
+@pytest.mark.graph
+@pytest.mark.slow
 def test_jump_agrees_with_raw_log_planner_and_simulate(name, demo_runs, capsys, tmp_path):
     folder, summary = demo_runs[name]
     figures = review_json([str(folder / 'bag')], capsys)
@@ -134,6 +136,8 @@ def test_jump_agrees_with_raw_log_planner_and_simulate(name, demo_runs, capsys, 
     assert held and set(held) == {0.0}
 
 
+@pytest.mark.graph
+@pytest.mark.slow
 def test_demo_folder_and_joint_states_alone(demo_runs, capsys):
     """``review runs/demo_X`` reads its bag/; without the commands, the states give the jump."""
     folder, summary = demo_runs['compensated']
@@ -157,6 +161,8 @@ def test_demo_folder_and_joint_states_alone(demo_runs, capsys):
     assert summary['switch_tick'] == figures['lock']['switch_tick']
 
 
+@pytest.mark.graph
+@pytest.mark.slow
 def test_lock_latency_and_angle(demo_runs, capsys):
     folder, _ = demo_runs['compensated']
     figures = review_json([str(folder / 'bag')], capsys)
@@ -178,6 +184,8 @@ def test_lock_latency_and_angle(demo_runs, capsys):
         (lock_ns - task_time_origin_ns(folder / 'bag')) * 1e-9, abs=1e-6)
 
 
+@pytest.mark.graph
+@pytest.mark.slow
 def test_table_is_aligned_and_shows_the_figures(demo_runs, capsys):
     folder, summary = demo_runs['compensated']
     bag = str(folder / 'bag')
@@ -213,6 +221,8 @@ def test_table_is_aligned_and_shows_the_figures(demo_runs, capsys):
                         '/joint_commands'], capsys)['jump'] == figures['jump']
 
 
+@pytest.mark.graph
+@pytest.mark.slow
 def test_compare_has_table_3_shape(demo_runs, capsys):
     this, baseline = (str(demo_runs[k][0] / 'bag') for k in ('compensated', 'c0'))
     both = review_json([this, '--compare', baseline], capsys)
@@ -241,6 +251,8 @@ def test_compare_has_table_3_shape(demo_runs, capsys):
     assert 'this: /joint_commands' in text and 'baseline: /joint_commands' in text
 
 
+@pytest.mark.graph
+@pytest.mark.slow
 def test_plots_are_written_and_non_trivial(demo_runs, tmp_path, capsys):
     this, baseline = (str(demo_runs[k][0] / 'bag') for k in ('compensated', 'c0'))
     out = tmp_path / 'plots'
@@ -356,6 +368,8 @@ def test_bag_without_metadata_yaml(tmp_path, capsys):
     assert code == 0 and 'Lock: none' in text and 'not checked' in text
 
 
+@pytest.mark.graph
+@pytest.mark.slow
 def test_truncated_recording_is_read_up_to_the_cut(demo_runs, tmp_path, capsys):
     folder, summary = demo_runs['compensated']
     data = next((folder / 'bag').glob('*.mcap')).read_bytes()
@@ -403,6 +417,8 @@ CASES = ['not an MCAP file', 'truncated, nothing readable', 'no JointState topic
 
 
 @pytest.mark.parametrize('case', CASES)
+@pytest.mark.graph
+@pytest.mark.slow
 def test_bad_input_exits_2_with_one_line(case, tmp_path, foreign, demo_runs, capsys):
     argv, message = _bad_inputs(tmp_path, foreign[0], demo_runs['compensated'][0] / 'bag')[case]
     code, out, err = review(argv, capsys)

@@ -1,4 +1,5 @@
-"""ftplanner review of logs that another robot or tool wrote: no graph, no demo run needed.
+"""
+ftplanner review of logs that another robot or tool wrote: no graph, no demo run needed.
 
 The logs (see ``foreign_logs``) are written by mcap-ros2-support's writer, by rosbags' writer
 and by the package's BagWriter, with the joints listed in a new order in every message,
@@ -7,16 +8,14 @@ namespaced topics, no metadata.yaml, two locks, commands of three types or none,
 
 import json
 
-import numpy as np
-import pytest
-
 from fault_tolerant_planner.tools.cli import main
 from fault_tolerant_planner.tools.log_reader import read_messages
 from fault_tolerant_planner.tools.run_summary import summarize
-
 from foreign_logs import (
     JOINTS, LOCKS, PERIOD_S, RECEIVE_DELAY_NS, two_lock_run, write_bag_writer, write_mcap_ros2,
     write_rosbags)
+import numpy as np
+import pytest
 
 WRITERS = {'mcap-ros2': lambda path, run: write_mcap_ros2(path.with_suffix('.mcap'), run),
            'rosbags': write_rosbags}

@@ -1,4 +1,5 @@
-"""Joint topics of a log as arrays: measured states and commands of three message types.
+"""
+Joint topics of a log as arrays: measured states and commands of three message types.
 
 Commands can be ``sensor_msgs/JointState`` (joints by name), ``trajectory_msgs/JointTrajectory``
 (joints by name, its first point) or ``std_msgs/Float64MultiArray`` (ros2_control's
@@ -8,9 +9,8 @@ becomes a :class:`JointSeries` with the columns of one joint list.
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from fault_tolerant_planner.tools.log_reader import LoggedMessage, stamp_ns
+import numpy as np
 
 JOINT_STATE = 'sensor_msgs/msg/JointState'
 JOINT_TRAJECTORY = 'trajectory_msgs/msg/JointTrajectory'
@@ -22,7 +22,8 @@ SAME_CLOCK_S = 1.0   # header stamps within this of the log times are on the log
 
 @dataclass(frozen=True)
 class JointSeries:
-    """A joint topic as arrays, columns in the order of ``names``.
+    """
+    A joint topic as arrays, columns in the order of ``names``.
 
     :ivar time_ns: header stamps or log times (see :func:`use_stamps`), shape (K,), int ns.
     :ivar log_time_ns: receive times, shape (K,), int ns.
@@ -72,7 +73,8 @@ def joint_series(messages: list[LoggedMessage], topic: str, type_name: str,
                  joints: tuple[str, ...], stamped: bool, *,
                  array_joints: tuple[str, ...] | None = None,
                  interface: str = 'velocity', order_from: str = '--joints') -> JointSeries:
-    """Arrays of a joint topic with the columns of ``joints``.
+    """
+    Arrays of a joint topic with the columns of ``joints``.
 
     JointState and JointTrajectory rows are matched by name (a trajectory by its first
     point); a Float64MultiArray's values are those of ``array_joints`` in that order,

@@ -1,4 +1,5 @@
-"""Read ROS 2 messages from an MCAP file, a rosbag2 folder or a demo's output folder.
+"""
+Read ROS 2 messages from an MCAP file, a rosbag2 folder or a demo's output folder.
 
 :func:`read_messages` needs a finished file; :func:`read_raw_log` reads any MCAP file up to
 where it was cut; :class:`DecodedLog` wraps messages decoded elsewhere in the same interface.
@@ -11,6 +12,8 @@ import io
 from pathlib import Path
 import struct
 
+from fault_tolerant_planner.core.errors import PlannerError
+from fault_tolerant_planner.recording.message_types import import_message_type, message_type_name
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
 from mcap.reader import make_reader
@@ -19,10 +22,6 @@ from mcap.stream_reader import breakup_chunk, StreamReader
 from mcap.well_known import MessageEncoding
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.serialization import deserialize_message
-
-from fault_tolerant_planner.core.errors import PlannerError
-from fault_tolerant_planner.recording.message_types import (
-    import_message_type, message_type_name)
 
 
 @dataclass(frozen=True)
@@ -38,7 +37,8 @@ DEMO_BAG_FOLDER = 'bag'   # ``ftplanner demo --out DIR`` records into DIR/bag
 
 
 def mcap_files(path: str | Path) -> list[Path]:
-    """Return the .mcap files of a bag folder, or the file itself.
+    """
+    Return the .mcap files of a bag folder, or the file itself.
 
     A folder without .mcap files of its own is read through its ``bag/`` subfolder (the
     demo's output folder holds ``bag/`` and ``summary.json``), else through its only
@@ -101,7 +101,8 @@ class RawMessage:
 
 @dataclass
 class RawLog:
-    """Every message of a log, undecoded, with the schemas and channels seen.
+    """
+    Every message of a log, undecoded, with the schemas and channels seen.
 
     :ivar files: the MCAP files read.
     :ivar topic_types: topic -> message type name (``pkg/msg/Type``).
@@ -124,7 +125,8 @@ class RawLog:
         return sorted(t for t, name in self.topic_types.items() if name == type_name)
 
     def decode(self, topic: str) -> list[LoggedMessage]:
-        """Decode the messages of ``topic`` (none if the topic is absent), log-time order.
+        """
+        Decode the messages of ``topic`` (none if the topic is absent), log-time order.
 
         The installed message class is used when there is one, else a decoder built from the
         schema recorded in the file (``mcap_ros2``).
@@ -160,7 +162,8 @@ class RawLog:
 
 
 def read_raw_log(path: str | Path) -> RawLog:
-    """Read every message record of an MCAP file or rosbag2 folder, tolerating a cut file.
+    """
+    Read every message record of an MCAP file or rosbag2 folder, tolerating a cut file.
 
     Records are read one by one from the start; a file that ends inside a record, or before
     its footer, is reported as truncated and what precedes is kept. ``metadata.yaml`` is not
@@ -256,7 +259,8 @@ def stamp_ns(msg: object) -> int:
 
 @dataclass
 class DecodedLog:
-    """Messages already decoded (e.g. by :func:`read_messages`), with the interface of RawLog.
+    """
+    Messages already decoded (e.g. by :func:`read_messages`), with the interface of RawLog.
 
     The topic types are read from the message classes.
     """

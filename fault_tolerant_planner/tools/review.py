@@ -1,4 +1,5 @@
-"""``ftplanner review``: the velocity jump at a joint lock, read back from a recorded run.
+"""
+``ftplanner review``: the velocity jump at a joint lock, read back from a recorded run.
 
 Usage::
 
@@ -139,7 +140,8 @@ def run_review(args: argparse.Namespace) -> int:
 
 
 def review_json(this: 'Review', baseline: 'Review | None' = None) -> dict:
-    """Return the figures as one JSON-ready object (with the comparison against a baseline).
+    """
+    Return the figures as one JSON-ready object (with the comparison against a baseline).
 
     Numbers that are not finite become None (null).
     """

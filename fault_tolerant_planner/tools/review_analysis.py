@@ -1,4 +1,5 @@
-"""The figures of ``ftplanner review``: locks, velocity jumps, rates and deviations of a log.
+"""
+The figures of ``ftplanner review``: locks, velocity jumps, rates and deviations of a log.
 
 Joints are matched by name. Times are int ns of one clock (header stamps when they are on the
 log's clock, else log times) and are reported in s of task time (see :mod:`.task_clock`).
@@ -11,8 +12,6 @@ from dataclasses import dataclass, field
 import math
 from pathlib import Path
 
-import numpy as np
-
 from fault_tolerant_planner.core.arm_model import ArmModel, load_arm_model
 from fault_tolerant_planner.core.kinematics import forward_kinematics, position_jacobian
 from fault_tolerant_planner.paths import config_file
@@ -23,11 +22,13 @@ from fault_tolerant_planner.tools.review_locks import (
 from fault_tolerant_planner.tools.review_topics import (  # noqa: F401 (re-exported)
     JointTopics, read_joint_topics, resolve_topic, ReviewError, ReviewOptions)
 from fault_tolerant_planner.tools.task_clock import task_clock, TaskClock
+import numpy as np
 
 
 @dataclass
 class Review:
-    """The figures (plain JSON values, see :func:`review_log`) and the series for the plots.
+    """
+    The figures (plain JSON values, see :func:`review_log`) and the series for the plots.
 
     ``series`` holds arrays in s from the time origin: ``commands`` and ``states`` (t,
     velocity rad/s), ``deviation_planner`` and ``deviation_fk`` (t, deviation m),
@@ -53,7 +54,8 @@ def review_file(path: str | Path, options: ReviewOptions) -> Review:
 
 
 def review_log(log, options: ReviewOptions, *, name: str = '') -> Review:
-    """Review a read log (RawLog or DecodedLog): every figure as plain values.
+    """
+    Review a read log (RawLog or DecodedLog): every figure as plain values.
 
     ``lock`` and ``jump`` are those of the first lock; ``locks`` lists every lock with its
     own ``lock`` and ``jump``. Missing figures are None.
@@ -112,7 +114,8 @@ def _plot_series(commands: JointSeries | None, states: JointSeries, planner: dic
 
 
 def rate_figures(time_ns: np.ndarray, nominal_period_s: float | None = None) -> dict:
-    """Count, mean and nominal period, p99 |period - nominal|, missed ticks (s).
+    """
+    Count, mean and nominal period, p99 |period - nominal|, missed ticks (s).
 
     ``time_ns`` holds at least two times; the nominal period is the median one unless given.
     """
@@ -165,7 +168,8 @@ def _lock_figures(lock: Lock, commands: JointSeries | None, clock: TaskClock,
 def jump_figures(lock: Lock, commands: JointSeries | None, states: JointSeries,
                  model: ArmModel | None, dt: float, planner: dict, clock: TaskClock,
                  end_ns: int | None = None) -> dict:
-    """Velocity jumps at the switch (rad/s), their acceleration demand jump/dt (rad/s^2).
+    """
+    Velocity jumps at the switch (rad/s), their acceleration demand jump/dt (rad/s^2).
 
     Commanded: the switch command minus the one before; measured: from the joint states
     (see :func:`review_locks.measured_window`). ``dt`` is the nominal command period; without
@@ -200,7 +204,8 @@ def jump_figures(lock: Lock, commands: JointSeries | None, states: JointSeries,
 
 def _end_effector_jump(model: ArmModel, states: JointSeries, window: tuple[int, int],
                        commanded: np.ndarray | None, measured: np.ndarray) -> dict:
-    """End-effector velocity jumps J_P(q) times the joint jumps, m/s.
+    """
+    End-effector velocity jumps J_P(q) times the joint jumps, m/s.
 
     J_P is taken at the last joint state before the lock for both jumps, so that the motion
     planned over the window does not count as jump.
@@ -285,7 +290,8 @@ def _deviations(planner: dict, states: JointSeries, model: ArmModel | None,
 
 def position_deviation(t_desired: np.ndarray, p_desired: np.ndarray, t_actual: np.ndarray,
                        p_actual: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Deviation actual - desired at the actual times inside the desired span, (t ns, m).
+    """
+    Deviation actual - desired at the actual times inside the desired span, (t ns, m).
 
     The planner stamps the desired point with its tick time and the actual point with the
     time of the joint state it measured, so the desired points (times int ns) are
@@ -302,7 +308,8 @@ def position_deviation(t_desired: np.ndarray, p_desired: np.ndarray, t_actual: n
 
 def limit_figures(model: ArmModel, commands: JointSeries | None, states: JointSeries,
                   locks: list[Lock], dt: float) -> dict:
-    """Joint speeds (rad/s) and command accelerations (rad/s^2) against the arm's limits.
+    """
+    Joint speeds (rad/s) and command accelerations (rad/s^2) against the arm's limits.
 
     The command steps at the switches are left out of the accelerations: they are the jumps,
     whose demand is compared with the limit on lines of their own.

@@ -1,4 +1,5 @@
-"""Locks in a log, the planner's switch for each, and the joint states around it.
+"""
+Locks in a log, the planner's switch for each, and the joint states around it.
 
 The rules, in one place (the README's "Reviewing a recording" states them too):
 
@@ -23,10 +24,9 @@ The rules, in one place (the README's "Reviewing a recording" states them too):
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from fault_tolerant_planner.tools.joint_series import JointSeries
 from fault_tolerant_planner.tools.log_reader import LoggedMessage
+import numpy as np
 
 ZERO_VELOCITY_RAD_S = 1e-12   # a locked joint commanded at most this is commanded zero
 STOPPED_SPEED_RAD_S = 1e-3    # a locked joint measured at most this has stopped
@@ -35,7 +35,8 @@ SETTLE_S = 0.5                # how long after the stop the switch's step is loo
 
 @dataclass(frozen=True)
 class Lock:
-    """One lock of a log (log times in int ns; indices into the command series).
+    """
+    One lock of a log (log times in int ns; indices into the command series).
 
     :ivar joints: the joints that locked.
     :ivar columns: their columns in the joint series (those that the series has).

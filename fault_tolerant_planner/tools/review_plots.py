@@ -2,13 +2,12 @@
 
 from pathlib import Path
 
+from fault_tolerant_planner.tools.review_analysis import Review
 import matplotlib
 
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-
-from fault_tolerant_planner.tools.review_analysis import Review  # noqa: E402
 
 DPI = 110
 THIS_COLOR, BASELINE_COLOR, MEASURED_COLOR = 'C0', '0.55', 'C1'
@@ -30,7 +29,8 @@ def time_label(review: Review) -> str:
 
 def write_review_plots(review: Review, folder: str | Path,
                        baseline: Review | None = None) -> list[Path]:
-    """Write the review's PNG files into ``folder``; return the paths written.
+    """
+    Write the review's PNG files into ``folder``; return the paths written.
 
     The zoom around the lock and the jumps are left out without a lock, the c(t) figure when
     neither run recorded ``planner/coefficient``.
@@ -57,7 +57,8 @@ def _save(fig, path: Path) -> Path:
 
 
 def _mark_lock(ax, review: Review, color: str = 'C3', label: str | None = None) -> None:
-    """Vertical lines of every lock: message (dotted), locked set (dash-dot), switch (dashed).
+    """
+    Vertical lines of every lock: message (dotted), locked set (dash-dot), switch (dashed).
 
     :param label: legend text prefix (e.g. ``this run``); None: no legend entries (the first
         lock's lines carry them).

@@ -38,7 +38,8 @@ def _get(tree: dict | None, *keys: str):
 
 
 def format_review(figures: dict) -> str:
-    """Format the report of one run (see :func:`review_analysis.review_log` for the figures).
+    """
+    Format the report of one run (see :func:`review_analysis.review_log` for the figures).
 
     With several locks, a table with one row per lock comes first, then each lock's events
     and jumps.

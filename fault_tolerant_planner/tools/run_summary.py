@@ -1,4 +1,5 @@
-"""Figures of a recorded closed-loop run for the demo's summary, from the review's analysis.
+"""
+Figures of a recorded closed-loop run for the demo's summary, from the review's analysis.
 
 A thin view of :func:`review_analysis.review_log`: the same topics, switch rule, tick
 numbering (``planner/task_time``) and deviation as ``ftplanner review``.
@@ -6,16 +7,15 @@ numbering (``planner/task_time``) and deviation as ``ftplanner review``.
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from fault_tolerant_planner.tools.log_reader import DecodedLog, LoggedMessage
-from fault_tolerant_planner.tools.review_analysis import (
-    rate_figures, review_log, ReviewOptions)
+from fault_tolerant_planner.tools.review_analysis import rate_figures, review_log, ReviewOptions
+import numpy as np
 
 
 @dataclass(frozen=True)
 class RunSummary:
-    """What a recorded run shows.
+    """
+    What a recorded run shows.
 
     :ivar command_count: joint_commands messages.
     :ivar mean_period_s: mean period of the command stamps, s.
@@ -46,7 +46,8 @@ class RunSummary:
 def summarize(messages: list[LoggedMessage], joint_names: tuple[str, ...],
               locked_joint: str | None, *, nominal_period_s: float,
               namespace: str = '') -> RunSummary:
-    """Compute the figures from decoded messages (see :func:`log_reader.read_messages`).
+    """
+    Compute the figures from decoded messages (see :func:`log_reader.read_messages`).
 
     The lock is the review's first lock that includes ``locked_joint`` (None: no lock
     figures); the p99 period error is taken against ``nominal_period_s``.

@@ -1,4 +1,5 @@
-"""Tick numbers and task time of a log's commands, from what the planner published.
+"""
+Tick numbers and task time of a log's commands, from what the planner published.
 
 The planner publishes ``planner/task_time`` (``sensor_msgs/TimeReference``) at every tick:
 ``header.stamp`` is the stamp of that tick's ``joint_commands`` message and ``time_ref`` the
@@ -11,11 +12,10 @@ joint state.
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from fault_tolerant_planner import topics as package
 from fault_tolerant_planner.tools.joint_series import JointSeries
 from fault_tolerant_planner.tools.log_reader import LoggedMessage, stamp_ns, time_ns
+import numpy as np
 
 FROM_TASK_TIME = package.TASK_TIME.name
 FROM_FIRST_COMMAND = 'first recorded command'
@@ -24,7 +24,8 @@ FROM_FIRST_STATE = 'first recorded joint state'
 
 @dataclass(frozen=True)
 class TaskClock:
-    """Time origin of the report and the tick of each command.
+    """
+    Time origin of the report and the tick of each command.
 
     :ivar origin_ns: time 0, on the series' time base, int ns: with task times, the median of
         command time - task time over the matched commands (robust to timer jitter and to
@@ -62,7 +63,8 @@ class TaskClock:
 
 def task_clock(task_times: list[LoggedMessage], commands: JointSeries | None,
                states: JointSeries, notes: list[str], stamped: bool = True) -> TaskClock:
-    """Build the clock of the report (see the module's rules).
+    """
+    Build the clock of the report (see the module's rules).
 
     :param task_times: the ``planner/task_time`` messages (may be empty).
     :param commands: the commands (None: none read).
