@@ -241,3 +241,18 @@ def test_three_healthy_joints_plan_without_compensation(scenario_43):
     named = plan_goal(sc.arm, sc.start_configuration, [9.0, 1.0, 3.0], locked={1, 4, 5, 6},
                       lock_candidates=[1, 2], duration=12.0, blend=2.0)
     assert named.reason.startswith('joint_2 is locked already; a further lock would leave')
+
+
+def test_goals_use_the_kernels_warm_up_compiled(scenario_43):
+    # A goal after warm_up compiles nothing more: one signature per kernel, whatever the
+    # arm (DH, or the reduced arm's URDF form), path or read-only inputs.
+    from fault_tolerant_planner.core import rate_kernel
+    sc = scenario_43
+    q = sc.start_configuration.copy()
+    q.flags.writeable = False
+    plan = plan_goal(sc.arm, q, np.array([[9.0, 2.0, 3.8], [9.3, 1.0, 3.3]]), locked={1},
+                     lock_candidates=5, max_tip_speed=0.1, max_tip_accel=0.05)
+    assert plan.path is not None and plan.fit is not None
+    for kernel in (rate_kernel._free_runs, rate_kernel._lock_commands,
+                   rate_kernel._locked_sweep):
+        assert len(kernel.signatures) == 1, kernel

@@ -5,9 +5,10 @@ The same numbers as :func:`resolved_rate.rate_terms` (to rounding: the operation
 same, in another order), evaluated one configuration at a time in loops compiled by numba,
 so that the sequential runs of a plan (240 steps for a 12 s path) cost microseconds per step
 instead of the tens of microseconds the numpy calls cost. numba compiles the kernels on their
-first call (about 10 s on this machine) and caches the machine code next to this file
+first call (about 3 s on this machine) and caches the machine code next to this file
 (``cache=True``), so later processes load it in well under a second;
-:func:`warm_up` does that ahead of the first goal.
+:func:`warm_up` does that ahead of the first goal. The kernels release the GIL
+(``nogil=True``): a control loop in another thread keeps running while a goal is planned.
 
 Per configuration (the link form A_i = C_i cos + S_i sin + K_i of :mod:`kinematics`):
 the frames, the joint axes z_i and points o_i (of frame i-1 for standard DH, frame i
@@ -21,10 +22,18 @@ task = J^+ xd and null = (I - J^+ J) grad w. Where det(J J^T) is not positive, w
 null are nan, as in the numpy path.
 """
 
+import time
+
 from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.kinematics import chain_constants
+from fault_tolerant_planner.core.link_table import LinkTable
 from numba import njit
 import numpy as np
+
+
+def _array(values: np.ndarray, dtype=np.float64) -> np.ndarray:
+    """Return ``values`` as a C-contiguous, writeable array (one compiled signature each)."""
+    return np.require(values, dtype, ['C', 'W'])
 
 
 def kernel_constants(model: ArmModel) -> tuple[np.ndarray, np.ndarray, bool, np.ndarray]:
@@ -37,11 +46,10 @@ def kernel_constants(model: ArmModel) -> tuple[np.ndarray, np.ndarray, bool, np.
     """
     constants = chain_constants(model)
     tool = np.zeros(3) if constants.tool is None else np.array(constants.tool, dtype=float)
-    return (np.ascontiguousarray(constants.basis), np.ascontiguousarray(constants.theta),
-            bool(constants.standard), tool)
+    return _array(constants.basis), _array(constants.theta), bool(constants.standard), tool
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _terms(basis, theta, standard, tool, q, xd, healthy, scratch, task, null):
     """Write task (n,) and null (n,) at q; return w (nan if singular) and p_e via scratch."""
     n = q.shape[0]
@@ -152,7 +160,7 @@ def _terms(basis, theta, standard, tool, q, xd, healthy, scratch, task, null):
     return w
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _free_runs(basis, theta, standard, tool, q0, velocity, c_table, dt, healthy, q_out,
                qd_out, position_out):
     """Lock-free runs of every row of c_table (eq. 18-19), as :func:`simulation.healthy_runs`."""
@@ -181,7 +189,7 @@ def _free_runs(basis, theta, standard, tool, q0, velocity, c_table, dt, healthy,
                 q_out[b, s + 1, i] = q[i]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _lock_commands(basis, theta, standard, tool, q, velocity, c_table, healthy, first,
                    out):
     """First reduced command at each step f >= first of each run: out[b, f - first]."""
@@ -197,7 +205,7 @@ def _lock_commands(basis, theta, standard, tool, q, velocity, c_table, healthy, 
                 out[b, f - first, i] = task[i] + c_table[b, f] * null[i]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _locked_sweep(basis, theta, standard, tool, q_free, velocity, desired, c, dt, healthy,
                   lock_command, max_deviation, max_speed, max_step, singular):
     """Continue a lock at every step f = 1..N to the end, as :func:`simulation.locked_runs`."""
@@ -261,10 +269,8 @@ def free_runs(model: ArmModel, velocity: np.ndarray, q0: np.ndarray, c_table: np
     n = model.n_joints
     q, qd, position = np.empty((batch, n1, n)), np.empty((batch, n1, n)), np.empty(
         (batch, n1, 3))
-    _free_runs(basis, theta, standard, tool, np.ascontiguousarray(q0, dtype=float),
-               np.ascontiguousarray(velocity, dtype=float),
-               np.ascontiguousarray(c_table, dtype=float), float(dt),
-               np.ascontiguousarray(healthy, dtype=np.bool_), q, qd, position)
+    _free_runs(basis, theta, standard, tool, _array(q0), _array(velocity), _array(c_table),
+               float(dt), _array(healthy, np.bool_), q, qd, position)
     return q, qd, position
 
 
@@ -281,10 +287,8 @@ def lock_commands(model: ArmModel, q: np.ndarray, velocity: np.ndarray, c_table:
     basis, theta, standard, tool = kernel_constants(model)
     batch, n1, n = q.shape
     out = np.empty((batch, n1 - 1, n))
-    _lock_commands(basis, theta, standard, tool, np.ascontiguousarray(q),
-                   np.ascontiguousarray(velocity, dtype=float),
-                   np.ascontiguousarray(c_table, dtype=float),
-                   np.ascontiguousarray(healthy, dtype=np.bool_), 1, out)
+    _lock_commands(basis, theta, standard, tool, _array(q), _array(velocity), _array(c_table),
+                   _array(healthy, np.bool_), 1, out)
     return out
 
 
@@ -307,11 +311,8 @@ def locked_sweep(model: ArmModel, q_free: np.ndarray, velocity: np.ndarray,
     n1, n = q_free.shape
     lock_command, max_speed, max_step = (np.empty((n1 - 1, n)) for _ in range(3))
     max_deviation, singular = np.empty((n1 - 1, 3)), np.empty(n1 - 1, dtype=np.bool_)
-    _locked_sweep(basis, theta, standard, tool, np.ascontiguousarray(q_free),
-                  np.ascontiguousarray(velocity, dtype=float),
-                  np.ascontiguousarray(desired, dtype=float),
-                  np.ascontiguousarray(c, dtype=float), float(dt),
-                  np.ascontiguousarray(healthy, dtype=np.bool_), lock_command,
+    _locked_sweep(basis, theta, standard, tool, _array(q_free), _array(velocity),
+                  _array(desired), _array(c), float(dt), _array(healthy, np.bool_), lock_command,
                   max_deviation, max_speed, max_step, singular)
     return lock_command, max_deviation, max_speed, max_step, singular
 
@@ -322,8 +323,6 @@ def warm_up() -> float:
 
     Call it once at start so that the first goal does not pay the compile time.
     """
-    import time
-    from fault_tolerant_planner.core.link_table import LinkTable
     start = time.perf_counter()
     shift = np.eye(4)
     shift[0, 3] = 1.0
