@@ -277,7 +277,7 @@ class RecorderNode(PackageNode):
             profile = PROFILES[package_topic]
             qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=SUBSCRIPTION_DEPTH,
                              reliability=profile.reliability, durability=profile.durability)
-            self._add_subscription(topic, package_topic.type_name, qos, [profile], '')
+            self._add_subscription(topic, package_topic.type, qos, [profile], '')
 
     def _add_subscription(self, topic: str, type_name: str, qos: QoSProfile,
                           offers: list[QoSProfile], type_hash: str) -> None:

@@ -224,8 +224,8 @@ def _planner_topics(log, namespace: str, search_parents: bool, notes: list[str])
             name = resolve_topic(topic.name, space)
             if name not in log.topic_types:
                 continue
-            if log.topic_types[name] != topic.type_name:
-                notes.append(f'{name} is {log.topic_types[name]}, not {topic.type_name}: not used')
+            if log.topic_types[name] != topic.type:
+                notes.append(f'{name} is {log.topic_types[name]}, not {topic.type}: not used')
             else:
                 found[key] = log.decode(name)
             break
