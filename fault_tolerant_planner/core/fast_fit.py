@@ -150,6 +150,8 @@ def fit_fast(model: ArmModel, path: TaskPath, q0: np.ndarray, joints: list[int],
     null_size = np.linalg.norm(residual[1] - residual[0], axis=-1).mean()
     jump_zero = np.linalg.norm(residual[0], axis=-1).mean(axis=-1)            # (K,)
     scale = float(jump_zero.mean() / max(null_size, 1e-300) / basis.max())
+    if not (np.isfinite(scale) and scale > 0):
+        scale = 1.0                 # no jump or no null term to scale b by
     if joint_weights is None:
         joint_weights = 1.0 / np.maximum(jump_zero, 1e-12)
     joint_weights = np.asarray(joint_weights, dtype=float)
@@ -165,6 +167,12 @@ def fit_fast(model: ArmModel, path: TaskPath, q0: np.ndarray, joints: list[int],
     objective_zero = value
     converged, reason, taken = False, '', 0
     for taken in range(max_steps + 1):
+        if not np.isfinite(value):
+            reason = 'a jump is not finite (a singular reduced Jacobian at some lock step)'
+            break
+        if value == 0.0:
+            converged = True
+            break
         r0 = res[0].reshape(-1, model.n_joints)
         jac = ((res[1:] - res[0]) / h).reshape(size, -1, model.n_joints).transpose(1, 2, 0)
         x, predicted = _solve_model(r0, jac * scale, share)

@@ -14,9 +14,10 @@ planned on the :func:`reduced_arm.reduced_arm`), :func:`plan_goal`
 3. verifies it as precompute does: :func:`verification.check_coefficient` on the exact sweeps
    of every lock step of every candidate (eq. 12 speed and acceleration of the lock-free and
    of each locked run at every tick, eq. 26, finite commands, the step at c(t)'s ends against
-   the largest c = 0 jump), the lock-free run above sigma_0, and the gain over c = 0 of
-   precompute (:data:`MIN_GAIN` on the weighted mean jump, and for several joints no joint's
-   mean jump may grow). A c(t) that fails is replaced by c = 0, the reason kept.
+   the largest lock jump with c = 0, precompute's segment-point rule), the lock-free run above
+   sigma_0, and the gain over c = 0 of precompute (:data:`MIN_GAIN` on the weighted mean
+   jump, and for several joints no joint's mean jump may grow). A c(t) that fails is
+   replaced by c = 0, the reason kept (no shrink of c(t) is tried: each try is a sweep).
 
 With several candidates, those whose lock already fails the checks with c = 0 are left out
 (as precompute does for ``--joint any``), each with its reason. The c(t) has the task's time
