@@ -142,7 +142,7 @@ def bench_recorder_node(seconds: float, folder: str, *, poll: bool = True) -> di
 
 def main() -> None:
     """Run the three benchmarks and print their figures."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--messages', type=int, default=200_000,
                         help='messages written by the writer benchmarks (default 200000)')
     parser.add_argument('--seconds', type=float, default=5.0,
