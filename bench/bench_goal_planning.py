@@ -8,7 +8,8 @@ For four tasks, all from the Section 4.3 start configuration, it times
 * ``core.goal_planning.plan_goal``: from the goal to the path, the c(t) of the same lock
   (Gauss-Newton on the jumps over the compiled kernels of ``core.rate_kernel``) and its
   verification (``verification.check_coefficient`` on the sweeps of every lock step, as
-  precompute checks it), the first call in the process and the median and best of repeats;
+  precompute checks it), the first call in the process and the median and best of repeats,
+  and once with the numpy backend (the same algorithm on the package's numpy functions);
 
 and prints the mean-jump reduction each gives against c = 0 over every lock step. The tasks:
 the 4.3 path (target (9.6, 0, 3) m, T = 12 s, t_a = 2 s, joint_2); another target
@@ -47,7 +48,7 @@ import numpy as np  # noqa: E402
 SCENARIO = ROOT / 'config' / 'scenario_4_3.yaml'
 TARGET_MS = 200.0
 HEADER = ('task', 'T (s)', 'precompute paper', 'precompute direct', 'goal: first',
-          'goal: median (best)', 'goal reduction', f'<= {TARGET_MS:.0f} ms?')
+          'goal: median (best)', 'goal reduction', f'<= {TARGET_MS:.0f} ms?', 'goal, numpy')
 
 
 def tasks(quick: bool) -> list[dict]:
@@ -94,7 +95,8 @@ def time_precompute(scenario, method: str) -> tuple[float, str]:
     return elapsed, result.status.value
 
 
-def time_goal(task: dict, repeat: int) -> tuple[float, list[float], object]:
+def time_goal(task: dict, repeat: int, backend: str = 'numba'
+              ) -> tuple[float, list[float], object]:
     """Return the first call's time (s), the repeats' times (s) and the last plan."""
     sc = task['scenario']
     k = sc.arm.joint_index(task['joint'])
@@ -102,7 +104,7 @@ def time_goal(task: dict, repeat: int) -> tuple[float, list[float], object]:
     def call():
         return plan_goal(sc.arm, task['q'], task['target'], locked=task['locked'],
                          lock_candidates=k, duration=task['duration'], blend=task['blend'],
-                         threshold=sc.position_threshold)
+                         threshold=sc.position_threshold, backend=backend)
 
     start = time.perf_counter()
     plan = call()
@@ -143,12 +145,14 @@ def main() -> int:
         direct = time_precompute(scenario, 'direct')
         first, times, plan = time_goal(task, repeat)
         median = statistics.median(times)
+        numpy_time = time_goal(task, 0, 'numpy')[0]
         reduction = (f'{plan.expected_reduction:.1%}' if plan.method == 'direct'
                      else f'c = 0 ({plan.reason})' if plan.success else 'rejected')
         rows.append((task['name'], f'{plan.path.duration:.0f}',
                      f'{paper[0]:.3f} s, {paper[1]}', f'{direct[0]:.3f} s, {direct[1]}',
                      f'{first * 1e3:.0f} ms', f'{median * 1e3:.0f} ms ({min(times) * 1e3:.0f})',
-                     reduction, 'yes' if median * 1e3 <= TARGET_MS else 'no'))
+                     reduction, 'yes' if median * 1e3 <= TARGET_MS else 'no',
+                     f'{numpy_time * 1e3:.0f} ms'))
         stages = ', '.join(f'{name} {value * 1e3:.1f}' for name, value in plan.timings.items()
                            if name != 'total')
         notes.append(f'{task["name"]}: {stages} ms; {plan.fit.steps} Gauss-Newton steps, '

@@ -256,3 +256,19 @@ def test_goals_use_the_kernels_warm_up_compiled(scenario_43):
     for kernel in (rate_kernel._free_runs, rate_kernel._lock_commands,
                    rate_kernel._locked_sweep):
         assert len(kernel.signatures) == 1, kernel
+
+
+def test_numpy_backend_gives_the_same_plan(scenario_43, plan_43):
+    sc = scenario_43
+    plan = plan_goal(sc.arm, sc.start_configuration, sc.target_position,
+                     lock_candidates=JOINT_2, duration=sc.duration, blend=sc.blend_time,
+                     threshold=sc.position_threshold, backend='numpy')
+    assert plan.method == plan_43.method == 'direct' and plan.check.ok
+    assert plan.expected_reduction == pytest.approx(plan_43.expected_reduction, abs=1e-9)
+    # b is set to about 1e-6 of its size by a flat optimum: the rounding of the two backends.
+    weights = plan_43.fit.function.weights
+    np.testing.assert_allclose(plan.fit.function.weights, weights,
+                               atol=1e-5 * np.linalg.norm(weights))
+    with pytest.raises(ValueError, match='backend must be one of'):
+        plan_goal(sc.arm, sc.start_configuration, sc.target_position, lock_candidates=1,
+                  duration=12.0, blend=2.0, backend='cuda')

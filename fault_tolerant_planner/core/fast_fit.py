@@ -26,10 +26,9 @@ from dataclasses import dataclass
 
 from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.direct_fit import bernstein_basis, BernsteinCoefficient
-from fault_tolerant_planner.core.fast_sweep import free_run, FreeRun
-from fault_tolerant_planner.core.joint_lock import healthy_mask
+from fault_tolerant_planner.core.fast_sweep import (
+    DEFAULT_BACKEND, free_run, FreeRun, lock_commands_of_run)
 from fault_tolerant_planner.core.path import TaskPath
-from fault_tolerant_planner.core.rate_kernel import lock_commands
 import numpy as np
 
 SMOOTHING = 1e-9      # rad/s, as in direct_fit: ||r|| -> sqrt(||r||^2 + SMOOTHING^2)
@@ -69,15 +68,13 @@ class FastFit:
     reason: str = ''
 
 
-def _jump_residuals(model: ArmModel, path: TaskPath, run: FreeRun, joints: list[int]
-                    ) -> np.ndarray:
+def _jump_residuals(model: ArmModel, path: TaskPath, run: FreeRun, joints: list[int],
+                    backend: str) -> np.ndarray:
     """Return the jump of a lock of each joint at every f = 1..N of every run, (B, K, N, n)."""
-    steps = np.arange(1, path.n_steps + 1)
     out = np.empty((run.q.shape[0], len(joints), path.n_steps, model.n_joints))
     for j, k in enumerate(joints):
-        command = lock_commands(model, run.q, path.velocity, run.c,
-                                healthy_mask(model.n_joints, [k]))
-        out[:, j] = command - run.qd[:, steps]
+        command = lock_commands_of_run(model, path, run, (k,), backend=backend)
+        out[:, j] = command - run.qd[:, 1:]
     return out
 
 
@@ -121,7 +118,7 @@ def _solve_model(r0: np.ndarray, jac: np.ndarray, weights: np.ndarray
 
 def fit_fast(model: ArmModel, path: TaskPath, q0: np.ndarray, joints: list[int], *,
              joint_weights: np.ndarray | None = None, degree: int = 6,
-             max_steps: int = MAX_STEPS) -> FastFit:
+             max_steps: int = MAX_STEPS, backend: str = DEFAULT_BACKEND) -> FastFit:
     """
     Fit c(t) for the weighted mean jump over every lock step of ``joints`` (eq. 30).
 
@@ -133,6 +130,7 @@ def fit_fast(model: ArmModel, path: TaskPath, q0: np.ndarray, joints: list[int],
         the mean *relative* jump, as :func:`direct_fit.fit_direct`).
     :param degree: Bernstein degree p.
     :param max_steps: Gauss-Newton steps at most.
+    :param backend: ``'numba'`` or ``'numpy'`` (:mod:`fast_sweep`).
     """
     basis = bernstein_basis(path.times, path.duration, degree)
     size = degree + 1
@@ -140,13 +138,14 @@ def fit_fast(model: ArmModel, path: TaskPath, q0: np.ndarray, joints: list[int],
 
     def evaluate(b: np.ndarray, h: float) -> tuple[FreeRun, np.ndarray]:
         weights_b = np.vstack([b, b + h * np.eye(size)])
-        run = free_run(model, path, q0, weights_b @ basis.T)
-        return run, _jump_residuals(model, path, run, joints)
+        run = free_run(model, path, q0, weights_b @ basis.T, backend=backend)
+        return run, _jump_residuals(model, path, run, joints, backend)
 
     zero = np.zeros(size)
     # The natural scale of b: the c that cancels the mean c = 0 jump with the mean null term.
-    zero_run = free_run(model, path, q0, np.vstack([np.zeros(count + 1), np.ones(count + 1)]))
-    residual = _jump_residuals(model, path, zero_run, joints)
+    zero_run = free_run(model, path, q0, np.vstack([np.zeros(count + 1), np.ones(count + 1)]),
+                        backend=backend)
+    residual = _jump_residuals(model, path, zero_run, joints, backend)
     null_size = np.linalg.norm(residual[1] - residual[0], axis=-1).mean()
     jump_zero = np.linalg.norm(residual[0], axis=-1).mean(axis=-1)            # (K,)
     scale = float(jump_zero.mean() / max(null_size, 1e-300) / basis.max())
@@ -196,11 +195,8 @@ def fit_fast(model: ArmModel, path: TaskPath, q0: np.ndarray, joints: list[int],
             break
         b, run, res, value = b + step, trial_run, trial_res, trial
     mean_jump = np.linalg.norm(res[0], axis=-1).mean(axis=-1)
-    single = FreeRun(c=run.c[:1], q=run.q[:1], qd=run.qd[:1], deviation=run.deviation[:1])
-    zero_single = FreeRun(c=zero_run.c[:1], q=zero_run.q[:1], qd=zero_run.qd[:1],
-                          deviation=zero_run.deviation[:1])
     return FastFit(function=BernsteinCoefficient(weights=b, duration=path.duration),
                    objective=value, objective_zero=objective_zero, mean_jump=mean_jump,
-                   mean_jump_zero=jump_zero, joint_weights=joint_weights, run=single,
-                   zero_run=zero_single, steps=taken, evaluations=evaluations,
+                   mean_jump_zero=jump_zero, joint_weights=joint_weights, run=run.row(0),
+                   zero_run=zero_run.row(0), steps=taken, evaluations=evaluations,
                    converged=converged, reason=reason)

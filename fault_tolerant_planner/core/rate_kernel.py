@@ -27,8 +27,17 @@ import time
 from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.kinematics import chain_constants
 from fault_tolerant_planner.core.link_table import LinkTable
-from numba import njit
 import numpy as np
+
+try:
+    from numba import njit
+    HAVE_NUMBA = True
+except ImportError:                  # the numpy backend of :mod:`fast_sweep` still works
+    HAVE_NUMBA = False
+
+    def njit(*args, **kwargs):
+        """Leave the function as it is (numba is not installed)."""
+        return lambda function: function
 
 
 def _array(values: np.ndarray, dtype=np.float64) -> np.ndarray:
@@ -322,7 +331,11 @@ def warm_up() -> float:
     Compile (or load from the cache) every kernel on a small arm; return the time taken, s.
 
     Call it once at start so that the first goal does not pay the compile time.
+
+    :raises ImportError: numba is not installed.
     """
+    if not HAVE_NUMBA:
+        raise ImportError('the compiled kernels need the numba package (pip install numba)')
     start = time.perf_counter()
     shift = np.eye(4)
     shift[0, 3] = 1.0
