@@ -24,6 +24,8 @@ from fault_tolerant_planner.nodes.sim_arm_node import SimArmNode
 from conftest import CONFIG, ros_child_env, unique_domain_id
 from graph_support import joint_state_msg, overrides
 
+pytestmark = pytest.mark.graph
+
 PANDA_URDF = (CONFIG / 'panda_arm.urdf').read_text()
 SCENARIO = str(CONFIG / 'scenario_panda.yaml')
 CK = str(CONFIG / 'ck_scenario_panda_panda_joint4.yaml')

@@ -1,0 +1,70 @@
+"""The Panda task as shipped: its c(t) file is what precompute writes, and the demo runs it."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+from fault_tolerant_planner.core.coefficient_file import load_coefficient_file
+from fault_tolerant_planner.core.delayed_lock import simulate_loop
+from fault_tolerant_planner.core.scenario import load_scenario
+from fault_tolerant_planner.tools.cli import main
+
+from conftest import CONFIG, ros_child_env, unique_domain_id
+
+SCENARIO = CONFIG / 'scenario_panda.yaml'
+CK = CONFIG / 'ck_scenario_panda_panda_joint4.yaml'
+JOINT = 'panda_joint4'
+
+
+def _assert_same(shipped, fresh, where: str) -> None:
+    """Equal structure and text; numbers equal to 1e-9 relative (another BLAS may differ)."""
+    if isinstance(shipped, dict):
+        assert isinstance(fresh, dict) and list(shipped) == list(fresh), where
+        for key in shipped:
+            _assert_same(shipped[key], fresh[key], f'{where}.{key}')
+    elif isinstance(shipped, list):
+        assert isinstance(fresh, list) and len(shipped) == len(fresh), where
+        for i, (a, b) in enumerate(zip(shipped, fresh)):
+            _assert_same(a, b, f'{where}[{i}]')
+    elif isinstance(shipped, float) and not isinstance(shipped, bool):
+        assert fresh == pytest.approx(shipped, rel=1e-9, abs=1e-15), where
+    else:
+        assert shipped == fresh, where
+
+
+def test_shipped_panda_coefficient_file_is_the_whole_regenerated_file(tmp_path):
+    fresh = tmp_path / 'ck.yaml'
+    assert main(['precompute', '--scenario', str(SCENARIO), '--joint', JOINT, '--method',
+                 'direct', '--out', str(fresh), '--quiet']) == 0
+    _assert_same(yaml.safe_load(CK.read_text()), yaml.safe_load(fresh.read_text()), 'file')
+    # It is made for this scenario and joint (fingerprints), and it reduces the mean jump.
+    ck = load_coefficient_file(CK, scenario=load_scenario(SCENARIO), locked_joint=JOINT)
+    assert not ck.no_gain
+
+
+@pytest.mark.graph
+@pytest.mark.slow
+def test_demo_runs_the_panda_task_with_its_c_t(tmp_path):
+    done = subprocess.run(
+        [sys.executable, '-m', 'fault_tolerant_planner', 'demo', '--scenario', str(SCENARIO),
+         '--lock', JOINT, '--at', '3.0', '--ck', str(CK), '--out', str(tmp_path / 'run'),
+         '--json'], capture_output=True, text=True, env=ros_child_env(unique_domain_id()),
+        timeout=180)
+    assert done.returncode == 0, done.stderr[-3000:]
+    result = json.loads(done.stdout[done.stdout.index('{'):])
+    assert set(result['exit_codes'].values()) == {0}
+    scenario = load_scenario(SCENARIO)
+    assert np.all(np.array(result['max_deviation_m']) < scenario.position_threshold)
+    assert result['jump_norm_rad_s'] == pytest.approx(result['predicted_jump_norm_rad_s'],
+                                                      rel=0.1)
+    # The same late switch without compensation jumps more (step-by-step model, c = 0).
+    path = scenario.path()
+    uncompensated = simulate_loop(
+        scenario.arm, path, scenario.start_configuration, np.zeros(path.n_steps + 1),
+        gain=result['feedback_gain'], locked=(scenario.arm.joint_index(JOINT),),
+        lock_step=result['lock_tick'], delay_steps=result['switch_delay_ticks'])
+    assert result['jump_norm_rad_s'] < 0.8 * np.linalg.norm(uncompensated.jump)
