@@ -272,3 +272,17 @@ def test_numpy_backend_gives_the_same_plan(scenario_43, plan_43):
     with pytest.raises(ValueError, match='backend must be one of'):
         plan_goal(sc.arm, sc.start_configuration, sc.target_position, lock_candidates=1,
                   duration=12.0, blend=2.0, backend='cuda')
+
+
+def test_all_candidates_leave_out_what_precompute_leaves_out(scenario_43):
+    sc = scenario_43
+    plan = plan_goal(sc.arm, sc.start_configuration, sc.target_position,
+                     lock_candidates='all', duration=sc.duration, blend=sc.blend_time)
+    good, bad, _ = pipeline.recoverable_joints(sc)
+    assert plan.candidates == tuple(good)
+    assert plan.left_out == {sc.arm.joint_names[k]: reason for k, reason in bad.items()}
+    # One c(t) for joints wanting opposite signs helps none enough (as precompute --joint
+    # any finds): the plan keeps c = 0 and says which joint would lose.
+    assert plan.success and plan.method == 'none' and plan.expected_reduction == 0.0
+    assert plan.reason.startswith('c(t) not used, c = 0 instead: no gain')
+    assert plan.mean_jump == plan.mean_jump_zero

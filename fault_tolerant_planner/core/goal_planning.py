@@ -134,6 +134,7 @@ def plan_goal(model: ArmModel, q: np.ndarray, goal: np.ndarray, *,
     def mark(stage: str) -> None:
         now = time.perf_counter()
         timings[stage], clock[0] = now - clock[0], now
+
     n = model.n_joints
     q = np.asarray(q, dtype=float)
     if q.shape != (n,) or not np.all(np.isfinite(q)):
@@ -218,7 +219,8 @@ def plan_goal(model: ArmModel, q: np.ndarray, goal: np.ndarray, *,
     fit = fit_fast(arm, path, q0, joints, degree=degree, backend=backend)
     mark('fit')
     sweeps = {k: sweep_of_run(arm, path, fit.run, (k,), backend=backend) for k in joints}
-    check = check_coefficient(arm, path, q0, sweeps, threshold, uncompensated=zero_sweeps)
+    kept = {k: zero_sweeps[k] for k in joints}       # the c = 0 sweeps of the joints fitted
+    check = check_coefficient(arm, path, q0, sweeps, threshold, uncompensated=kept)
     why = check.reason or _sigma_problem(arm, path, fit.run, safety, 'c(t)') or _gain_failure(
         [names[k] for k in joints], fit.joint_weights, [zero_sweeps[k] for k in joints],
         [sweeps[k] for k in joints])
@@ -226,8 +228,7 @@ def plan_goal(model: ArmModel, q: np.ndarray, goal: np.ndarray, *,
     if not why:
         return accept(fit.function, 'direct', '; '.join(notes + ([] if fit.converged else [
             fit.reason])), fit, check, sweeps, check)
-    zero_check = check_coefficient(arm, path, q0, {k: zero_sweeps[k] for k in joints},
-                                   threshold)
+    zero_check = check_coefficient(arm, path, q0, kept, threshold)
     reason = f'c(t) not used, c = 0 instead: {why}'
     if not zero_check.ok:
         reason += f'; with c = 0 a lock breaks a limit as well: {zero_check.reason}'
