@@ -286,3 +286,18 @@ def test_all_candidates_leave_out_what_precompute_leaves_out(scenario_43):
     assert plan.success and plan.method == 'none' and plan.expected_reduction == 0.0
     assert plan.reason.startswith('c(t) not used, c = 0 instead: no gain')
     assert plan.mean_jump == plan.mean_jump_zero
+
+
+def test_goal_without_motion_or_with_a_bad_duration_is_rejected_naming_it(scenario_43):
+    sc = scenario_43
+    here = forward_kinematics(sc.arm, sc.start_configuration)
+    still = plan_goal(sc.arm, sc.start_configuration, here, duration=12.0, blend=2.0)
+    assert not still.success
+    assert still.reason == 'waypoints: every point is the current tip position: no motion'
+    odd = plan_goal(sc.arm, sc.start_configuration, sc.target_position, duration=12.01,
+                    blend=2.0)
+    assert not odd.success
+    assert odd.reason == 'duration: 12.01 s is not a whole number of 0.05 s intervals'
+    untimed = plan_goal(sc.arm, sc.start_configuration, sc.target_position)
+    assert not untimed.success and untimed.reason.startswith(
+        'max_tip_speed: give max_tip_speed and max_tip_accel')
