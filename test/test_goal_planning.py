@@ -301,3 +301,29 @@ def test_goal_without_motion_or_with_a_bad_duration_is_rejected_naming_it(scenar
     untimed = plan_goal(sc.arm, sc.start_configuration, sc.target_position)
     assert not untimed.success and untimed.reason.startswith(
         'max_tip_speed: give max_tip_speed and max_tip_accel')
+
+
+def test_urdf_arm_kernels_and_reduced_arm_agree_with_numpy():
+    # The Panda from its URDF: joints about z_i of frame i, a tool offset after the last one.
+    from conftest import CONFIG
+    from fault_tolerant_planner.core.arm_model import load_arm_model
+    arm = load_arm_model(CONFIG / 'panda_arm.yaml')
+    q = np.deg2rad([0.0, -45.0, 0.0, -135.0, 0.0, 90.0, 45.0])
+    start = forward_kinematics(arm, q)
+    path = goal_path(start, start + [0.1, 0.05, -0.05], dt=0.05, duration=6.0, blend=1.0)
+    c = np.full(path.n_steps + 1, 0.5)
+    fast = sweep_of_run(arm, path, free_run(arm, path, q, c), (2,))
+    slow = lock_sweep(arm, path, q, c, (2,))
+    np.testing.assert_allclose(fast.jump, slow.jump, atol=1e-13)
+    np.testing.assert_allclose(fast.max_speed, slow.max_speed, atol=1e-13)
+    np.testing.assert_allclose(fast.max_deviation, slow.max_deviation, atol=1e-13)
+    for locked in [(1,), (0, 6)]:
+        reduced = reduced_arm(arm, q, locked)
+        angles = reduced.reduce(q) + 0.2
+        xd = np.array([0.01, 0.02, -0.01])
+        mine = rate_terms(reduced.arm, angles, xd, np.ones(reduced.arm.n_joints, bool))
+        theirs = rate_terms(arm, reduced.expand(angles), xd, healthy_mask(7, locked))
+        keep = list(reduced.healthy)
+        np.testing.assert_allclose(mine.position, theirs.position, atol=1e-13)
+        np.testing.assert_allclose(mine.task, theirs.task[keep], atol=1e-12)
+        np.testing.assert_allclose(mine.null, theirs.null[keep], atol=1e-12)

@@ -9,8 +9,8 @@ steps f = 1..N (and the joints k considered) of the jump norm
 
 q_f and qd_f those of the lock-free run with c(t). A jump needs only the first reduced
 command at q_f, so no locked run is simulated while fitting: each evaluation is one batch
-of P + 2 lock-free runs (b and b + h e_j, the forward differences of r in every b_j, which
-also carry how the configurations move with c) and the lock commands at every f.
+of P + 1 lock-free runs (b, and b + h e_j for each of the P weights: the forward differences
+of r, which also carry how the configurations move with c) and the lock commands at every f.
 Each step minimises the convex model sum_kf w_k || r_kf + R_kf delta || / N by Newton's
 method (exact Hessian of the smoothed norm, backtracking); the step is kept if the exact
 objective drops, else halved (at most ``HALVINGS`` times).
