@@ -2,18 +2,17 @@
 
 from pathlib import Path
 
-import numpy as np
-import pytest
-
 from fault_tolerant_planner.core.arm_model import load_arm_model
 from fault_tolerant_planner.core.scenario import load_scenario
+import numpy as np
+import pytest
 
 CONFIG = Path(__file__).resolve().parent.parent / 'config'
 
 
 @pytest.fixture(scope='session')
 def arm():
-    """The SSRMS-type arm of Table 1."""
+    """Return the SSRMS-type arm of Table 1."""
     return load_arm_model(CONFIG / 'ssrms_arm.yaml')
 
 
@@ -41,7 +40,7 @@ _DOMAIN = {'next': None}
 
 
 def unique_domain_id() -> int:
-    """A ROS domain id no other test of this run uses (10..99, spread by process id)."""
+    """Return a ROS domain id no other test of this run uses (10..99, spread by process id)."""
     import os
     if _DOMAIN['next'] is None:
         _DOMAIN['next'] = 10 + (os.getpid() % 9) * 10
@@ -58,7 +57,7 @@ def ros_child_env(domain_id: int) -> dict:
 
 @pytest.fixture
 def graph():
-    """A fresh private ROS graph (its own rclpy Context) per test."""
+    """Yield a fresh private ROS graph, with its own rclpy Context, per test."""
     from graph_support import Graph
     g = Graph()
     yield g
@@ -79,7 +78,7 @@ def _run_demo(out, *extra):
 
 @pytest.fixture(scope='session')
 def demo_runs(tmp_path_factory):
-    """The main job run twice (compensated and --c0): {name: (folder, summary)}."""
+    """Run the main job twice (compensated and --c0): {name: (folder, summary)}."""
     root = tmp_path_factory.mktemp('demo')
     return {'compensated': (root / 'ck', _run_demo(root / 'ck')),
             'c0': (root / 'c0', _run_demo(root / 'c0', '--c0'))}

@@ -2,13 +2,12 @@
 
 import time
 
+from conftest import unique_domain_id
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-
-from conftest import unique_domain_id
 
 NAMES = [f'joint_{i}' for i in range(1, 8)]
 

@@ -69,7 +69,8 @@ def read_bag(mcap_path: str) -> List[BagMessage]:
 
 
 def read_truncated_bag(mcap_path: str) -> List[BagMessage]:
-    """Read the messages of an MCAP file cut anywhere (a killed recording), in file order.
+    """
+    Read the messages of an MCAP file cut anywhere (a killed recording), in file order.
 
     Records are read sequentially until the first incomplete one.
     """
@@ -127,7 +128,7 @@ class SpinningExecutor:
 
     @property
     def spinning(self) -> bool:
-        """True while the thread spins: no callback has raised."""
+        """Return True while the thread spins: no callback has raised."""
         return self._thread.is_alive() and not self._stop.is_set()
 
     def shutdown(self) -> None:
@@ -139,7 +140,8 @@ class SpinningExecutor:
 
 @contextlib.contextmanager
 def mounted_tmpfs(path: str, size_kib: int, *, read_only: bool = False) -> Iterator[bool]:
-    """Mount a tmpfs of ``size_kib`` KiB on ``path``; yield whether that was possible.
+    """
+    Mount a tmpfs of ``size_kib`` KiB on ``path``; yield whether that was possible.
 
     Mounting needs root (CAP_SYS_ADMIN) and a sandbox that allows it; callers fall back to
     injecting the error otherwise. The tmpfs is unmounted afterwards.
@@ -160,7 +162,8 @@ def mounted_tmpfs(path: str, size_kib: int, *, read_only: bool = False) -> Itera
 
 
 class FullDisk:
-    """A replacement of ``os.write`` for files that may not grow beyond ``limit_bytes``.
+    """
+    A replacement of ``os.write`` for files that may not grow beyond ``limit_bytes``.
 
     Writes past the limit are cut there (a partial write) and the next one fails with
     ``ENOSPC``, as on a full disk; truncating the file frees the room again.
@@ -197,7 +200,7 @@ recorder_node.main()
 
 
 def load_joint_state() -> object:
-    """A 7-joint ``sensor_msgs/JointState``, as the load tests publish it."""
+    """Return a 7-joint ``sensor_msgs/JointState``, as the load tests publish it."""
     from sensor_msgs.msg import JointState
 
     return JointState(name=[f'joint_{k}' for k in range(1, 8)], position=[0.1] * 7,
@@ -220,7 +223,8 @@ class PaceReport(NamedTuple):
 
 
 def publish_paced(publishers: List[object], count: int, rate_hz: float) -> PaceReport:
-    """Publish ``count`` messages on each publisher at ``rate_hz`` (absolute due times).
+    """
+    Publish ``count`` messages on each publisher at ``rate_hz`` (absolute due times).
 
     Message ``n`` is stamped ``n`` ms, its sequence number (see ``load_sequence``); a late
     message is published at once, so the mean rate holds whatever the jitter.

@@ -6,24 +6,24 @@ import subprocess
 import sys
 import time
 
-import numpy as np
-import pytest
-import rclpy
+from conftest import CONFIG, ros_child_env, unique_domain_id
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-from sensor_msgs.msg import JointState
-
 from fault_tolerant_planner.core.kinematics import position_jacobian
 from fault_tolerant_planner.core.online_planner import Mode, OnlinePlanner
 from fault_tolerant_planner.nodes.planner_node import PlannerNode
 from fault_tolerant_planner.nodes.qos import STREAM
 from fault_tolerant_planner.nodes.sim_arm_node import SimArmNode
-
-from conftest import CONFIG, ros_child_env, unique_domain_id
 from graph_support import joint_state_msg, NAMES, overrides
+import numpy as np
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from sensor_msgs.msg import JointState
 
 SCENARIO = str(CONFIG / 'scenario_4_3.yaml')
+# Nodes in this process or as child processes (all but one test).
+pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
 
 def _bad_states(q):
@@ -60,8 +60,8 @@ def test_bad_joint_states_never_reach_the_command(graph, scenario_43):
     graph.probe.create_timer(0.02, publish)
     graph.spin_until(lambda: len(commands) >= 40, timeout_s=15, what='40 commands')
     graph.spin_until(lambda: _status(diagnostics, 'planner') is not None
-                     and int(dict((v.key, v.value) for v in
-                                  _status(diagnostics, 'planner').values)
+                     and int({v.key: v.value for v in
+                              _status(diagnostics, 'planner').values}
                              ['rejected_joint_states']) > 0, what='rejections reported')
     jacobian = position_jacobian(scenario_43.arm, q)
     path = scenario_43.path()
@@ -114,8 +114,8 @@ def test_bad_joint_states_are_counted_by_the_monitor(graph):
     graph.spin_until(lambda: states.get_subscription_count(), what='monitor')
     for msg in _bad_states(np.zeros(7)):
         states.publish(msg)
-    graph.spin_until(lambda: _status(diagnostics, 'fault_monitor') is not None and int(dict(
-        (v.key, v.value) for v in _status(diagnostics, 'fault_monitor').values)
+    graph.spin_until(lambda: _status(diagnostics, 'fault_monitor') is not None and int({
+        v.key: v.value for v in _status(diagnostics, 'fault_monitor').values}
         ['rejected_joint_states']) == 7, timeout_s=3, what='rejections reported')
 
 
@@ -137,8 +137,8 @@ def test_bad_commands_are_rejected_by_the_arm(graph):
         graph.spin_for(0.05)
     assert all(np.all(np.isfinite(s.position)) for s in states)
     np.testing.assert_allclose(states[-1].velocity, good)
-    graph.spin_until(lambda: _status(diagnostics, 'sim_arm') is not None and int(dict(
-        (v.key, v.value) for v in _status(diagnostics, 'sim_arm').values)
+    graph.spin_until(lambda: _status(diagnostics, 'sim_arm') is not None and int({
+        v.key: v.value for v in _status(diagnostics, 'sim_arm').values}
         ['rejected_commands']) >= 30, timeout_s=3, what='rejections reported')
 
 
@@ -165,6 +165,7 @@ def test_locks_before_the_start_and_after_the_end(scenario_43):
 # --- killed nodes ------------------------------------------------------------------------
 
 class _Processes:
+
     def __init__(self, tmp_path):
         self.domain = unique_domain_id()
         self.env = ros_child_env(self.domain)

@@ -29,6 +29,8 @@ N = 25
 PREFIX = f'/rec_test_{os.getpid()}'
 JOINT, TEXT, DIAG = (f'{PREFIX}/joint_states', f'{PREFIX}/text', f'{PREFIX}/diagnostics')
 TYPES = {JOINT: JointState, TEXT: String, DIAG: DiagnosticArray}
+# Recorder nodes in this process or as child processes (all but the QoS rules test).
+pytestmark = pytest.mark.graph
 
 
 def _joint(i: int) -> JointState:
@@ -64,7 +66,8 @@ def _offered(channel) -> list:
 
 @pytest.mark.parametrize('poll', [True, False])
 def test_records_three_topics_in_process(tmp_path, poll):
-    """Three topics of three types are recorded completely, once, with their QoS.
+    """
+    Three topics of three types are recorded completely, once, with their QoS.
 
     Both ways of taking messages: polled queues and one executor callback per message.
     """
