@@ -6,17 +6,15 @@ import subprocess
 import sys
 import time
 
+from catkin_pkg.package import parse_package
+from conftest import CONFIG, ros_child_env, unique_domain_id
+from fault_tolerant_planner.core.coefficient_file import load_coefficient_file
+from fault_tolerant_planner.nodes.qos import STREAM
 import pytest
 import rclpy
-from catkin_pkg.package import parse_package
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
-
-from fault_tolerant_planner.core.coefficient_file import load_coefficient_file
-from fault_tolerant_planner.nodes.qos import STREAM
-
-from conftest import CONFIG, ros_child_env, unique_domain_id
 
 REPO = CONFIG.parent
 EXECUTABLES = ('planner_node', 'fault_monitor_node', 'sim_arm_node', 'recorder_node',
@@ -47,6 +45,8 @@ def installed(tmp_path_factory):
     return root / 'install' / 'fault_tolerant_planner'
 
 
+@pytest.mark.graph
+@pytest.mark.slow
 def test_colcon_installs_what_ros2_run_and_launch_use(installed):
     for executable in EXECUTABLES:
         path = installed / 'lib' / 'fault_tolerant_planner' / executable
@@ -61,6 +61,8 @@ def test_colcon_installs_what_ros2_run_and_launch_use(installed):
     assert (index / 'fault_tolerant_planner').is_file()
 
 
+@pytest.mark.graph
+@pytest.mark.slow
 def test_installed_executable_starts_a_node_on_the_graph(installed, tmp_path):
     domain = unique_domain_id()
     env = ros_child_env(domain)
@@ -70,8 +72,11 @@ def test_installed_executable_starts_a_node_on_the_graph(installed, tmp_path):
     env['AMENT_PREFIX_PATH'] = os.pathsep.join([str(installed), env['AMENT_PREFIX_PATH']])
     executable = installed / 'lib' / 'fault_tolerant_planner' / 'sim_arm_node'
     share_params = installed / 'share' / 'fault_tolerant_planner' / 'config' / 'nodes.yaml'
+    # The shipped nodes.yaml holds joint_states back until three subscribers (planner, monitor,
+    # recorder) match; this probe is the only one.
     process = subprocess.Popen([str(executable), '--ros-args', '--params-file',
-                                str(share_params)], cwd=tmp_path, env=env,
+                                str(share_params), '-p', 'wait_for_subscribers:=1'],
+                               cwd=tmp_path, env=env,
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     context = Context()
     rclpy.init(context=context, domain_id=domain)

@@ -1,4 +1,5 @@
-"""The recording survives: unusable output paths, a full disk, and 4 topics at 1 kHz.
+"""
+The recording survives: unusable output paths, a full disk, and 4 topics at 1 kHz.
 
 A full disk is a real one where this machine allows mounting a small tmpfs (root), else the
 same failure injected into the MCAP file's writes (``FullDisk``); every test runs either way.
@@ -16,22 +17,21 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from fault_tolerant_planner.exit_codes import EXIT_CONFIG, EXIT_RECORDING_FAILED
+from fault_tolerant_planner.nodes.recorder_node import RecorderNode, SUBSCRIPTION_DEPTH
+from fault_tolerant_planner.recording import bag_writer, BagWriter, RecordingError
 from mcap.reader import make_reader
 import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from ros_fixtures import (
+    cdr_string, child_env, FullDisk, load_sequence, mounted_tmpfs, private_context, publish_paced,
+    read_truncated_bag, RECORDER_ON_FULL_DISK, SpinningExecutor, wait_until)
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 import yaml
-
-from fault_tolerant_planner.exit_codes import EXIT_CONFIG, EXIT_RECORDING_FAILED
-from fault_tolerant_planner.nodes.recorder_node import RecorderNode, SUBSCRIPTION_DEPTH
-from fault_tolerant_planner.recording import bag_writer, BagWriter, RecordingError
-from ros_fixtures import (
-    cdr_string, child_env, FullDisk, load_sequence, mounted_tmpfs, private_context,
-    publish_paced, read_truncated_bag, RECORDER_ON_FULL_DISK, SpinningExecutor, wait_until)
 
 PREFIX = f'/rel_test_{os.getpid()}'
 TEST_DIR = os.path.dirname(os.path.abspath(__file__))
@@ -98,7 +98,7 @@ def _report(record_testsuite_property, capsys, name: str, figures: dict) -> None
 
 @pytest.fixture
 def small_disk(tmp_path, monkeypatch):
-    """A folder on a 256 KiB tmpfs; where mounting is refused, MCAP files limited to 256 KiB."""
+    """Yield a folder on a 256 KiB tmpfs; where mounting is refused, writes fail past 256 KiB."""
     folder = tmp_path / 'disk'
     with mounted_tmpfs(str(folder), DISK_KIB) as mounted:
         if not mounted:
@@ -108,6 +108,7 @@ def small_disk(tmp_path, monkeypatch):
 
 # --- An unusable output folder: one line at start, exit code 2 -----------------------------
 
+@pytest.mark.graph
 @pytest.mark.parametrize('where', ['proc', 'read_only', 'full'])
 def test_unusable_output_stops_the_recorder_at_start(tmp_path, where):
     """Under /proc, a read-only folder or on a full disk: one line naming output, exit 2."""
@@ -139,9 +140,9 @@ def test_unusable_output_stops_the_recorder_at_start(tmp_path, where):
                                 timeout=60)
         left = output.exists()
     assert result.returncode == EXIT_CONFIG, result.stderr
-    lines = [line for line in result.stderr.splitlines() if 'invalid parameter' in line]
+    lines = [line for line in result.stderr.splitlines() if 'cannot start' in line]
     assert len(lines) == 1, result.stderr
-    assert lines[0].startswith("recorder: invalid parameter 'output': ")
+    assert lines[0].startswith('[recorder] cannot start: parameter output: ')
     assert any(reason in lines[0] for reason in reasons), lines[0]
     assert 'Traceback' not in result.stderr and not left
 
@@ -221,6 +222,7 @@ def test_failed_finish_ends_the_file_after_its_last_chunk(tmp_path, monkeypatch)
 
 # --- A full disk while recording: the node -------------------------------------------------
 
+@pytest.mark.graph
 def test_recorder_node_stops_recording_on_a_full_disk(tmp_path, monkeypatch):
     """The node logs and reports the failure once, drops its subscriptions, keeps running."""
     topic = f'{PREFIX}/full_node'
@@ -276,6 +278,7 @@ def test_recorder_node_stops_recording_on_a_full_disk(tmp_path, monkeypatch):
     assert [_number(m.data) for m in messages] == list(range(kept))
 
 
+@pytest.mark.graph
 def test_recorder_process_exits_74_on_a_full_disk(tmp_path):
     """A recorder process on a full disk: one error line, exit code 74, the bag kept."""
     topic = f'{PREFIX}/full_process'
@@ -354,6 +357,8 @@ def _delivered(mcap_path: str, topics: list) -> tuple[dict, dict]:
     return counts, sequences
 
 
+@pytest.mark.graph
+@pytest.mark.slow
 def test_four_topics_at_1khz_for_60_s_in_one_process_lose_nothing(
         tmp_path, record_testsuite_property, capsys):
     """240,000 JointState messages from one process are all in the bag, in order."""
@@ -417,6 +422,8 @@ rclpy.shutdown()
 """
 
 
+@pytest.mark.graph
+@pytest.mark.slow
 def test_four_topics_at_1khz_across_processes_are_counted(
         tmp_path, record_testsuite_property, capsys):
     """Publisher and recorder processes: delivered vs published is reported, >= 95 %."""
