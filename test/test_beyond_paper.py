@@ -101,6 +101,7 @@ def test_joint_weights_steer_the_unknown_joint_c(scenario_43):
     assert mostly_6.sweeps[5].average_jump < mostly_2.sweeps[5].average_jump
 
 
+@pytest.mark.slow   # the whole report in a child process, about 20 s
 def test_report_command():
     done = subprocess.run([sys.executable, '-m', 'fault_tolerant_planner', 'report',
                            '--json'], capture_output=True, text=True, timeout=300)
