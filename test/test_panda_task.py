@@ -4,16 +4,14 @@ import json
 import subprocess
 import sys
 
-import numpy as np
-import pytest
-import yaml
-
+from conftest import CONFIG, ros_child_env, unique_domain_id
 from fault_tolerant_planner.core.coefficient_file import load_coefficient_file
 from fault_tolerant_planner.core.delayed_lock import simulate_loop
 from fault_tolerant_planner.core.scenario import load_scenario
 from fault_tolerant_planner.tools.cli import main
-
-from conftest import CONFIG, ros_child_env, unique_domain_id
+import numpy as np
+import pytest
+import yaml
 
 SCENARIO = CONFIG / 'scenario_panda.yaml'
 CK = CONFIG / 'ck_scenario_panda_panda_joint4.yaml'

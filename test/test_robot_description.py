@@ -4,14 +4,8 @@ import re
 import subprocess
 import sys
 
+from conftest import CONFIG, ros_child_env, unique_domain_id
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-import numpy as np
-import pytest
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, String
-from std_srvs.srv import Trigger
-import yaml
-
 from fault_tolerant_planner import topics
 from fault_tolerant_planner.core.arm_model import load_arm_model
 from fault_tolerant_planner.core.kinematics import position_jacobian
@@ -20,9 +14,13 @@ from fault_tolerant_planner.nodes.fault_monitor_node import FaultMonitorNode
 from fault_tolerant_planner.nodes.planner_node import PlannerNode
 from fault_tolerant_planner.nodes.qos import LATCHED, PROFILES, STREAM
 from fault_tolerant_planner.nodes.sim_arm_node import SimArmNode
-
-from conftest import CONFIG, ros_child_env, unique_domain_id
 from graph_support import joint_state_msg, overrides
+import numpy as np
+import pytest
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, String
+from std_srvs.srv import Trigger
+import yaml
 
 pytestmark = pytest.mark.graph
 
@@ -187,7 +185,7 @@ NO_LIMIT = re.sub(r'(<joint name="panda_joint3".*?)<limit[^>]*/>', r'\1', PANDA_
 
 @pytest.mark.parametrize('module, params, message', [
     ('planner_node', _bad(PANDA_URDF[:300]), 'does not parse'),
-    ('planner_node', _bad(AMBIGUOUS), "tip_link: ambiguous: 2 candidate tip links below "
+    ('planner_node', _bad(AMBIGUOUS), 'tip_link: ambiguous: 2 candidate tip links below '
                                       "'panda_link0' ('camera', 'tcp')"),
     ('planner_node', _bad(PRISMATIC), "joint 'panda_joint4': type 'prismatic' is not supported"),
     ('planner_node', {**_bad(PANDA_URDF), 'tip_link': 'panda_link3'}, 'has 3 revolute joints'),
