@@ -235,3 +235,22 @@ def test_sim_arm_publishes_the_urdf_it_was_built_from(graph):
                                atol=1e-12)
     np.testing.assert_allclose(position_jacobian(exported, q), position_jacobian(model, q),
                                atol=1e-12)
+
+
+def test_the_graph_runs_on_the_description_sim_arm_publishes(graph):
+    # sim_arm publishes the URDF export of the paper's DH arm; the planner and the monitor take
+    # their arm from it. It is the scenario's own arm, so the 4.3 c_k(t) file still applies.
+    scenario = str(CONFIG / 'scenario_4_3.yaml')
+    graph.add(SimArmNode(context=graph.context, parameter_overrides=overrides(
+        scenario=scenario, publish_robot_description=True)))
+    planner = graph.add(PlannerNode(context=graph.context, parameter_overrides=overrides(
+        scenario=scenario, arm_source='topic', autostart=True,
+        coefficient_file=str(CONFIG / 'ck_scenario_4_3_joint_2.yaml'))))
+    monitor = graph.add(FaultMonitorNode(context=graph.context, parameter_overrides=overrides(
+        arm_source='topic')))
+    commands = graph.listen(topics.JOINT_COMMANDS.name, JointState, STREAM)
+    graph.spin_until(lambda: len(commands) >= 5, what='commands on the published arm')
+    dh = load_arm_model(CONFIG / 'ssrms_arm.yaml')
+    assert planner.joint_names == monitor.joint_names == dh.joint_names
+    assert planner.arm_values['arm_source'] == 'robot_description topic'
+    assert planner.c_source.endswith('ck_scenario_4_3_joint_2.yaml')

@@ -14,7 +14,10 @@ Parameters (:func:`declare_arm_parameters`):
 
 A description gives the kinematics and the URDF's ``<limit>`` tags. For each joint the file's
 arm also names, the tighter speed and position limits of the two and the file's acceleration
-limit (URDF has no field for it) are used: the file may override what the URDF says.
+limit (URDF has no field for it) are used: the file may override what the URDF says. A
+description of the file's own arm (same joints, same tip position and position Jacobian to
+1e-9 at seeded configurations, such as the URDF export of a DH arm that sim_arm publishes) is
+that arm: the file's model is kept, so a c_k(t) file made for it still applies.
 """
 
 from dataclasses import dataclass
@@ -105,7 +108,35 @@ def description_arm(text: str, choice: ArmChoice, file_arm: ArmModel | None, *,
         if tip is None and file_arm.tip_link in robot.link_map:
             tip = file_arm.tip_link
     arm = arm_from_urdf_robot(robot, base_link=base, tip_link=tip, source=source)
-    return arm if file_arm is None else with_file_limits(arm, file_arm, source=source)
+    if file_arm is None:
+        return arm
+    arm = with_file_limits(arm, file_arm, source=source)
+    if same_kinematics(arm, file_arm):
+        return file_arm.with_limits(velocity=arm.velocity_limit,
+                                    acceleration=arm.acceleration_limit,
+                                    lower=arm.position_lower, upper=arm.position_upper)
+    return arm
+
+
+def same_kinematics(arm: ArmModel, other: ArmModel, *, samples: int = 20,
+                    tolerance: float = 1e-9) -> bool:
+    """
+    Tell whether two models are one arm: same joints, tip and Jacobian at seeded q.
+
+    :param samples: configurations drawn uniformly within the limits (+-pi where none).
+    :param tolerance: largest difference of tip position (m) and Jacobian entry (m/rad).
+    """
+    from fault_tolerant_planner.core.kinematics import forward_kinematics, position_jacobian
+    if arm.joint_names != other.joint_names:
+        return False
+    lower = np.where(np.isfinite(arm.position_lower), arm.position_lower, -np.pi)
+    upper = np.where(np.isfinite(arm.position_upper), arm.position_upper, np.pi)
+    for q in np.random.default_rng(0).uniform(lower, upper, (samples, arm.n_joints)):
+        if (np.abs(forward_kinematics(arm, q) - forward_kinematics(other, q)).max() > tolerance
+                or np.abs(position_jacobian(arm, q)
+                          - position_jacobian(other, q)).max() > tolerance):
+            return False
+    return True
 
 
 def with_file_limits(arm: ArmModel, file_arm: ArmModel, *, source: str) -> ArmModel:
