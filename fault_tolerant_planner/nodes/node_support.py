@@ -15,6 +15,7 @@ from collections.abc import Callable
 import json
 import signal
 import sys
+import time
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 import rclpy
@@ -26,6 +27,11 @@ from rclpy.task import Future
 
 from fault_tolerant_planner.core.errors import ConfigError, PlannerError
 from fault_tolerant_planner.exit_codes import EXIT_CONFIG, EXIT_OK
+
+LINGER_S = 0.1
+"""How long a stopping node waits before it is destroyed, s (as ``ros2 topic pub``'s
+``--keep-alive``): a reliable message published just before the stop still reaches its
+subscribers."""
 
 STOP_SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM})
 """The signals that stop a node (Ctrl-C, ``ros2 launch`` shutting down, ``kill``)."""
@@ -120,7 +126,15 @@ class PackageNode(Node):
         return EXIT_OK
 
     def finish(self) -> None:
-        """Last work before the node is destroyed: write :attr:`publish_counts` if asked."""
+        """
+        Do the last work before the node is destroyed.
+
+        Give the middleware :data:`LINGER_S` to deliver what was published last (the context
+        is already shut down, so acknowledgements cannot be awaited), then write
+        :attr:`publish_counts` if asked.
+        """
+        if sum(self.publish_counts.values()):
+            time.sleep(LINGER_S)
         if self.counts_file:
             with open(self.counts_file, 'w', encoding='utf-8') as stream:
                 json.dump(dict(self.publish_counts), stream, sort_keys=True)
