@@ -254,3 +254,23 @@ def test_the_graph_runs_on_the_description_sim_arm_publishes(graph):
     assert planner.joint_names == monitor.joint_names == dh.joint_names
     assert planner.arm_values['arm_source'] == 'robot_description topic'
     assert planner.c_source.endswith('ck_scenario_4_3_joint_2.yaml')
+
+
+def test_forward_velocity_alone_publishes_no_joint_commands_and_waits_for_its_subscriber(graph):
+    graph.add(PlannerNode(context=graph.context, parameter_overrides=overrides(
+        scenario=SCENARIO, coefficient_file=CK, command_interface='forward_velocity',
+        command_topic='/arm/velocity_controller/commands', wait_for_subscribers=1)))
+    joint_commands = graph.listen(topics.JOINT_COMMANDS.name, JointState, STREAM)
+    states = graph.probe.create_publisher(JointState, topics.JOINT_STATES.name, STREAM)
+    start = graph.probe.create_client(Trigger, topics.START_SERVICE)
+    q = load_scenario(SCENARIO).start_configuration
+    graph.probe.create_timer(0.02, lambda: states.publish(joint_state_msg(PANDA.joint_names,
+                                                                          q)))
+    graph.spin_until(start.service_is_ready, what='service')
+    answer = _start(graph, start)
+    assert not answer.success and answer.message == (
+        'waiting for 1 subscribers of /arm/velocity_controller/commands (0 matched)')
+    forward = graph.listen('/arm/velocity_controller/commands', Float64MultiArray, STREAM)
+    graph.spin_until(lambda: _start(graph, start).success, what='the start')
+    graph.spin_until(lambda: len(forward) >= 5, what='forward commands')
+    assert joint_commands == [] and len(forward[0].data) == 7
