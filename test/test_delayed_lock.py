@@ -1,7 +1,7 @@
 """The step-by-step closed-loop model: d = 0, K = 0 is the ordinary lock; delay and feedback."""
 
 from fault_tolerant_planner.core.delayed_lock import simulate_loop
-from fault_tolerant_planner.core.feedback import DEFAULT_GAIN
+from fault_tolerant_planner.core.online_planner import DEFAULT_GAIN
 from fault_tolerant_planner.core.trajectory import simulate
 import numpy as np
 

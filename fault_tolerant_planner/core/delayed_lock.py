@@ -6,8 +6,9 @@ move whatever it is commanded. The planner learns of it ``delay_steps`` later: u
 f + d it still commands every joint with the full Jacobian (eq. 18, first line), so the
 end-effector leaves the path by the locked joint's missing motion (eq. 5-6); from step f + d
 the reduced Jacobian takes over (eq. 18, second line). Optionally the commanded task velocity
-carries feedback, xd_d + K (x_d - p_e) (see :mod:`feedback`). With d = 0 and K = 0 this is the
-run of :func:`trajectory.simulate`. This is the paper's "time delay problem" made measurable.
+carries feedback, xd_d + K (x_d - p_e) (see :mod:`online_planner`). With d = 0 and K = 0 this
+is the run of :func:`trajectory.simulate`. This is the paper's "time delay problem" made
+measurable.
 """
 
 from dataclasses import dataclass

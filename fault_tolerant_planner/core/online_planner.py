@@ -10,6 +10,22 @@ tick, or after T) changes the locked set but makes no switch and no jump: there 
 compensate. Every command passes the safety layer of
 :mod:`safe_command`: damped least squares near a singular (reduced) Jacobian, zero when fewer
 than three joints are healthy, and scaling to the joint limits of eq. (12).
+
+Drift-free tracking with task-space feedback (beyond the paper). The paper integrates open loop
+(eq. 19) and accepts the drift. With the commanded task velocity
+
+    xd_cmd(t_s) = xd_d(t_s) + K (x_d(t_s) - p_e(q_s)),
+
+the Euler-integrated error obeys e_{s+1} = (1 - K dt) e_s + d_s, with d_s the one-step drift
+of the open-loop law (of order 1e-5 m here): it stays near d / (K dt) instead of summing up.
+The default K = :data:`DEFAULT_GAIN` = 5 1/s (K dt = 0.25 at 20 Hz) keeps the error under
+1 mm with margin (0.7 mm in the 4.3 scenario, 0.84 mm with K = 4), is an eighth of the
+discrete stability bound 2 / dt, and stays insensitive to measurement latency
+(K * 10 ms = 0.05), provided the error is taken at the measurement's own time (``step``'s
+``measurement_age_s``; the planner node passes it). The feedback term is small at a lock
+(K times a sub-millimetre error), so the jump of eq. (14) and its compensation are kept.
+``feedback_gain = 0`` is the paper's open loop. Offline runs with feedback:
+:func:`delayed_lock.simulate_loop`.
 """
 
 from collections.abc import Callable
@@ -24,6 +40,8 @@ from fault_tolerant_planner.core.resolved_rate import rate_terms
 from fault_tolerant_planner.core.safe_command import (
     damped_task_velocity, limit_scale, SafetySettings, TASK_DIMENSION)
 import numpy as np
+
+DEFAULT_GAIN = 5.0   # 1/s, task-space feedback gain K (see the module docstring)
 
 
 class Mode(StrEnum):
@@ -93,7 +111,7 @@ class OnlinePlanner:
         Plan ``path`` for ``model`` with c = coefficient(t), one tick every ``period_s``.
 
         :param feedback_gain: K of xd_cmd = xd_d + K (x_d - p_e), 1/s (0: the paper's open
-            loop; see :mod:`feedback`).
+            loop; see the module docstring and :data:`DEFAULT_GAIN`).
         """
         if not period_s > 0:
             raise ValueError(f'period_s must be > 0, got {period_s}')

@@ -22,8 +22,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from fault_tolerant_planner import topics
 from fault_tolerant_planner.core.coefficient_file import load_coefficient_file
 from fault_tolerant_planner.core.errors import ConfigError
-from fault_tolerant_planner.core.feedback import DEFAULT_GAIN
-from fault_tolerant_planner.core.online_planner import Mode, OnlinePlanner
+from fault_tolerant_planner.core.online_planner import DEFAULT_GAIN, Mode, OnlinePlanner
 from fault_tolerant_planner.core.scenario import load_scenario, Scenario
 from fault_tolerant_planner.nodes import arm_source
 from fault_tolerant_planner.nodes.command_interface import (

@@ -95,7 +95,7 @@ def run_demo(options: DemoOptions) -> dict:
     if not options.c0 and ck is None:
         ck = out / 'coefficient.yaml'
         _precompute(options.scenario, options.lock or scenario.lock_joint, ck)
-    from fault_tolerant_planner.core.feedback import DEFAULT_GAIN
+    from fault_tolerant_planner.core.online_planner import DEFAULT_GAIN
     gain = DEFAULT_GAIN if options.feedback_gain is None else options.feedback_gain
     options.feedback_gain = gain
     planner_params = {'scenario': str(config_file(options.scenario)), 'feedback_gain': gain}

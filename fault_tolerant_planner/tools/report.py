@@ -14,7 +14,7 @@
 
 from fault_tolerant_planner.core.coefficient_file import ANY_JOINT
 from fault_tolerant_planner.core.delayed_lock import simulate_loop
-from fault_tolerant_planner.core.feedback import DEFAULT_GAIN
+from fault_tolerant_planner.core.online_planner import DEFAULT_GAIN
 from fault_tolerant_planner.core.scenario import Scenario
 from fault_tolerant_planner.tools.pipeline import direct_lock, precompute, unknown_lock
 import numpy as np
