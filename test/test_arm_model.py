@@ -1,7 +1,10 @@
 """Arm model: YAML loading, validation, and both DH conventions against plain matrices."""
 
+import json
+
 from conftest import CONFIG
-from fault_tolerant_planner.core.arm_model import arm_model_from_dict, ArmModel, load_arm_model
+from fault_tolerant_planner.core.arm_model import (
+    arm_model_from_dict, ArmModel, Convention, load_arm_model)
 from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.kinematics import end_effector_pose, joint_frames
 import numpy as np
@@ -46,6 +49,17 @@ def test_table_1_is_loaded_in_si_units(arm):
     np.testing.assert_allclose(np.rad2deg(arm.alpha), [90, -90, 0, 0, 90, -90, 0])
     np.testing.assert_allclose(np.rad2deg(arm.theta), [0, 90, 0, 0, 0, -90, 0])
     assert np.all(arm.velocity_limit == 0.1) and np.all(arm.acceleration_limit == 0.5)
+
+
+def test_convention_is_an_enum_that_reads_and_writes_as_its_word(arm):
+    # The word of an arm file becomes a Convention that still compares and prints as the word.
+    assert arm.convention is Convention.STANDARD and arm.convention == 'standard'
+    modified = ArmModel(name='m', convention='modified', joint_names=arm.joint_names,
+                        theta=arm.theta, d=arm.d, a=arm.a, alpha=arm.alpha)
+    assert modified.convention is Convention.MODIFIED and f'{modified.convention}' == 'modified'
+    assert json.loads(json.dumps({'c': modified.convention})) == {'c': 'modified'}
+    with pytest.raises(ConfigError, match="must be one of \\('standard', 'modified', 'urdf'\\)"):
+        ArmModel(name='x', convention='craig', joint_names=arm.joint_names)
 
 
 @pytest.mark.parametrize('convention', ['standard', 'modified'])

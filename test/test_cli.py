@@ -6,7 +6,8 @@ import subprocess
 import sys
 
 from conftest import CONFIG
-from fault_tolerant_planner.tools.cli import main
+from fault_tolerant_planner.core.methods import FILE_METHODS, Method, Objective
+from fault_tolerant_planner.tools.cli import build_parser, main
 import numpy as np
 import pytest
 
@@ -34,6 +35,24 @@ def test_reproduce_json_matches_the_paper(reproduced):
     assert s44['avg_accel_before'] == pytest.approx(s44['avg_jump_before'] / 0.05)
     assert len(s44['fit']['coefficients']) == s44['fit']['order'] + 1
     assert len(s44['fit']['segments']) == 2 and 'e' in s44['fit']
+
+
+@pytest.mark.parametrize('command', ['simulate', 'demo'])
+@pytest.mark.parametrize('flag', ['--coefficient-file', '--ck'])
+def test_coefficient_file_flag_and_its_old_alias(command, flag):
+    extra = ['--csv', 'run.csv'] if command == 'simulate' else []
+    args = build_parser().parse_args([command, flag, 'c.yaml', *extra])
+    assert args.coefficient_file == 'c.yaml'
+
+
+def test_method_and_objective_choices_are_the_enum_words():
+    args = build_parser().parse_args(['precompute', '--out', 'c.yaml', '--method', 'direct',
+                                      '--objective', 'max'])
+    assert args.method == Method.DIRECT and args.objective == Objective.MAX
+    defaults = build_parser().parse_args(['precompute', '--out', 'c.yaml'])
+    assert (defaults.method, defaults.objective) == ('paper', 'mean')
+    assert [m.value for m in FILE_METHODS] == ['paper', 'direct']
+    assert main(['precompute', '--out', 'c.yaml', '--method', 'none']) == 2
 
 
 def test_precompute_then_simulate(tmp_path, capsys):

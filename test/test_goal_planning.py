@@ -37,7 +37,7 @@ def plan_43(scenario_43):
 
 def test_kernel_sweep_is_the_numpy_sweep(scenario_43, plan_43):
     sc, path = scenario_43, plan_43.path
-    c = plan_43.coefficient(path.times)
+    c = plan_43.c_of_t(path.times)
     fast = sweep_of_run(sc.arm, path, free_run(sc.arm, path, sc.start_configuration, c),
                         (JOINT_2,))
     slow = lock_sweep(sc.arm, path, sc.start_configuration, c, (JOINT_2,))
@@ -56,7 +56,7 @@ def test_goal_accepted_verified_as_precompute_and_close_to_fit_direct(scenario_4
     # The verification on the numpy sweeps of the same c(t), as precompute checks it.
     path, q0 = sc.path(), sc.start_configuration
     zero = lock_sweep(sc.arm, path, q0, np.zeros(path.n_steps + 1), (JOINT_2,))
-    made = lock_sweep(sc.arm, path, q0, plan.coefficient(path.times), (JOINT_2,))
+    made = lock_sweep(sc.arm, path, q0, plan.c_of_t(path.times), (JOINT_2,))
     slow_check = check_coefficient(sc.arm, path, q0, {JOINT_2: made}, sc.position_threshold,
                                    uncompensated={JOINT_2: zero})
     assert slow_check.ok and slow_check.reason == plan.check.reason
@@ -78,7 +78,7 @@ def test_failed_c_of_t_falls_back_to_c0_with_precompute_s_reason(scenario_43):
     plan = plan_goal(sc.arm, sc.start_configuration, sc.target_position,
                      lock_candidates=JOINT_3, duration=sc.duration, blend=sc.blend_time)
     assert plan.success and plan.method == 'none'
-    assert np.all(plan.coefficient(plan.path.times) == 0.0)
+    assert np.all(plan.c_of_t(plan.path.times) == 0.0)
     path, q0 = plan.path, sc.start_configuration
     fitted = plan.fit.function(path.times)
     slow = check_coefficient(sc.arm, path, q0,
@@ -173,7 +173,7 @@ def test_waypoint_goal_is_planned_and_followed(scenario_43):
                      max_tip_speed=0.1, max_tip_accel=0.05, threshold=sc.position_threshold)
     assert plan.success and isinstance(plan.path, WaypointPath), plan.reason
     assert plan.method in ('direct', 'none') and plan.check is not None
-    planner = OnlinePlanner(sc.arm, plan.path, plan.coefficient, period_s=0.05)
+    planner = OnlinePlanner(sc.arm, plan.path, plan.c_of_t, period_s=0.05)
     q = sc.start_configuration.copy()
     for tick in range(plan.path.n_steps + 1):
         q = q + planner.step(tick, q).velocity * 0.05
@@ -209,7 +209,7 @@ def test_plan_on_reduced_arm_covers_a_further_lock(scenario_43):
     # the jump it measures is the one the plan's sweep predicts for that lock step.
     f = 130
     predicted = {}
-    for c_name, coefficient in (('c(t)', plan.coefficient), ('c = 0', lambda t: 0.0)):
+    for c_name, coefficient in (('c(t)', plan.c_of_t), ('c = 0', lambda t: 0.0)):
         planner = OnlinePlanner(sc.arm, plan.path, coefficient, period_s=0.05)
         planner.set_locked({JOINT_2})
         state = q.copy()
@@ -223,7 +223,7 @@ def test_plan_on_reduced_arm_covers_a_further_lock(scenario_43):
             state = state + command.velocity * 0.05
         np.testing.assert_allclose(state[JOINT_2], q[JOINT_2])
     reduced, j6 = plan.arm, plan.arm.index(JOINT_6)
-    table = plan.coefficient(plan.path.times)
+    table = plan.c_of_t(plan.path.times)
     for c_name, c in (('c(t)', table), ('c = 0', np.zeros_like(table))):
         sweep = lock_sweep(reduced.arm, plan.path, plan.start, c, (j6,))
         np.testing.assert_allclose(predicted[c_name][list(reduced.healthy)],

@@ -18,7 +18,7 @@ def test_second_lock_switches_to_the_jacobian_without_both_columns(scenario_43):
                      lock_candidates=JOINT_2, duration=sc.duration, blend=sc.blend_time)
     assert plan.success and plan.method == 'direct'
     path = plan.path
-    planner = OnlinePlanner(sc.arm, path, plan.coefficient, period_s=path.dt)
+    planner = OnlinePlanner(sc.arm, path, plan.c_of_t, period_s=path.dt)
     q = sc.start_configuration.copy()
     previous = np.zeros(7)
     frozen = {}
@@ -44,7 +44,7 @@ def test_second_lock_switches_to_the_jacobian_without_both_columns(scenario_43):
             # The law on the Jacobian without columns 2 and 6 (eq. 2, 29), computed apart:
             _, xd = path.at(tick * path.dt)
             mask = healthy_mask(7, (JOINT_2, JOINT_6))
-            expected = rate_terms(sc.arm, q, xd, mask).command(plan.coefficient(tick * path.dt))
+            expected = rate_terms(sc.arm, q, xd, mask).command(plan.c_of_t(tick * path.dt))
             np.testing.assert_allclose(command.velocity, expected, atol=1e-15)
             jacobian = position_jacobian(sc.arm, q)[:, mask]
             np.testing.assert_allclose(jacobian @ command.velocity[mask], xd, atol=1e-12)
@@ -55,7 +55,7 @@ def test_second_lock_switches_to_the_jacobian_without_both_columns(scenario_43):
     deviation = np.abs(forward_kinematics(sc.arm, q) - sc.target_position)
     assert np.all(deviation <= sc.position_threshold)
     # The first jump is the one precompute's sweep predicts for joint_2 at that step.
-    sweep = lock_sweep(sc.arm, path, sc.start_configuration, plan.coefficient(path.times),
+    sweep = lock_sweep(sc.arm, path, sc.start_configuration, plan.c_of_t(path.times),
                        (JOINT_2,))
     np.testing.assert_allclose(jumps[FIRST], sweep.jump[FIRST - 1], atol=1e-13)
     assert np.linalg.norm(jumps[SECOND]) > 0.0
@@ -69,9 +69,9 @@ def test_second_lock_jump_is_the_reduced_arm_plan_s_prediction(scenario_43):
                      lock_candidates=JOINT_6, duration=12.0, blend=2.0)
     assert plan.success and plan.method == 'direct', plan.reason
     sweep = lock_sweep(plan.arm.arm, plan.path, plan.start,
-                       plan.coefficient(plan.path.times), (plan.arm.index(JOINT_6),))
+                       plan.c_of_t(plan.path.times), (plan.arm.index(JOINT_6),))
     for f in (40, 200):
-        planner = OnlinePlanner(sc.arm, plan.path, plan.coefficient, period_s=0.05)
+        planner = OnlinePlanner(sc.arm, plan.path, plan.c_of_t, period_s=0.05)
         planner.set_locked({JOINT_2})
         q = sc.start_configuration.copy()
         for tick in range(f + 1):

@@ -21,6 +21,7 @@ The end-effector point is ``tool`` expressed in the last frame, its orientation 
 """
 
 from dataclasses import dataclass, field, replace
+from enum import StrEnum
 from functools import cached_property
 import hashlib
 import json
@@ -32,8 +33,20 @@ from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.link_table import align_links, dh_link_table, LinkTable
 import numpy as np
 
-CONVENTIONS = ('standard', 'modified')
-URDF = 'urdf'
+
+class Convention(StrEnum):
+    """How an arm's links are given (the ``convention`` of an arm file; see the module text)."""
+
+    STANDARD = 'standard'
+    """Standard DH (Spong): A_i = Rz(theta_i + q_i) Tz(d_i) Tx(a_i) Rx(alpha_i)."""
+    MODIFIED = 'modified'
+    """Modified DH (Craig): A_i = Rx(alpha_{i-1}) Tx(a_{i-1}) Rz(theta_i + q_i) Tz(d_i)."""
+    URDF = 'urdf'
+    """General links (B_i, k_i, F_i), z-aligned, as read from a URDF."""
+
+
+CONVENTIONS = (Convention.STANDARD, Convention.MODIFIED)   # the DH ones, as in DH YAML files
+URDF = Convention.URDF
 URDF_SUFFIXES = ('.urdf', '.xacro')
 
 
@@ -43,7 +56,8 @@ class ArmModel:
     A serial arm of n revolute joints.
 
     :ivar name: model name.
-    :ivar convention: ``'standard'`` or ``'modified'`` DH, or ``'urdf'`` (general links).
+    :ivar convention: standard or modified DH, or urdf (general links); a plain string
+        naming one is turned into its :class:`Convention`.
     :ivar joint_names: n joint names, in kinematic order.
     :ivar theta: joint angle offsets, shape (n,), rad (zeros for ``urdf``).
     :ivar d: link offsets, shape (n,), m (DH only; None for ``urdf``).
@@ -61,7 +75,7 @@ class ArmModel:
     """
 
     name: str
-    convention: str
+    convention: Convention
     joint_names: tuple[str, ...]
     theta: np.ndarray | None = None
     d: np.ndarray | None = None
@@ -81,8 +95,9 @@ class ArmModel:
         """Check shapes and values; fill unlimited limits with inf."""
         object.__setattr__(self, 'joint_names', tuple(self.joint_names))
         n = len(self.joint_names)
-        if self.convention not in CONVENTIONS + (URDF,):
-            raise ConfigError('convention', f'must be one of {CONVENTIONS + (URDF,)}')
+        if self.convention not in tuple(Convention):
+            raise ConfigError('convention', f'must be one of {_words(Convention)}')
+        object.__setattr__(self, 'convention', Convention(self.convention))
         if n < 1:
             raise ConfigError('joints', 'at least one joint is needed')
         if len(set(self.joint_names)) != n:
@@ -145,7 +160,7 @@ class ArmModel:
         """Return the link form B_i, k_i, F_i of every joint (see the module docstring)."""
         if self.links is not None:
             return self.links
-        return dh_link_table(self.convention, self.d, self.a, self.alpha)
+        return dh_link_table(self.convention == Convention.STANDARD, self.d, self.a, self.alpha)
 
     @property
     def reach(self) -> float:
@@ -205,6 +220,11 @@ class ArmModel:
         return hashlib.sha256(text).hexdigest()[:16]
 
 
+def _words(conventions) -> tuple[str, ...]:
+    """Return the words of ``conventions``, as error messages name them."""
+    return tuple(c.value for c in conventions)
+
+
 def _limits(data: dict, n: int, source: str | None) -> dict:
     """Read the optional ``velocity_limit`` and ``acceleration_limit`` (a number or n)."""
     limits = {}
@@ -232,7 +252,8 @@ def arm_model_from_dict(data: dict, *, source: str | None = None) -> ArmModel:
                           source=source)
     convention = require(data, 'convention', source=source)
     if convention not in CONVENTIONS:
-        raise ConfigError('convention', f'must be one of {CONVENTIONS}, got {convention!r}',
+        raise ConfigError('convention',
+                          f'must be one of {_words(CONVENTIONS)}, got {convention!r}',
                           source=source)
     rows = require(data, 'joints', source=source)
     if not isinstance(rows, list) or not rows:

@@ -1,5 +1,14 @@
 """
-The c_k(t) file: a fitted coefficient function and what it was made for (YAML).
+The c(t) file: a fitted coefficient function and what it was made for (YAML).
+
+Names, one word each across the package: c(t) is the null-space coefficient of eq. (29), in
+rad^2/(m^3 s); the paper's c_k(t) is a c(t) made for the lock of joint k. In code ``c_of_t``
+is c as a function of t (a callable such as :class:`fitting.CoefficientFunction` or
+:class:`direct_fit.BernsteinCoefficient`), ``c_table`` its values at the path's steps
+t_s = s dt (shape (N + 1,)), ``c`` a constant. The YAML file holding a c(t) is the "c(t)
+file": ``coefficient_file`` in function names, in the planner node's parameter and in the CLI's
+``--coefficient-file`` (``--ck`` is kept as an alias); its ``format`` string is unchanged.
+Offline runs count steps s; the online planner counts control ticks.
 
 The file records the arm and path fingerprints and the locked joint; loading it for another
 arm, path or joint is refused with the field named. Units: t in s, c in rad^2/(m^3 s), jumps
@@ -17,6 +26,7 @@ from fault_tolerant_planner.core.config_fields import as_float, load_yaml_mappin
 from fault_tolerant_planner.core.direct_fit import BernsteinCoefficient, DirectFit
 from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.fitting import CoefficientFunction, Fit
+from fault_tolerant_planner.core.methods import FILE_METHODS, Method, Objective
 from fault_tolerant_planner.core.sampling import SampleSet
 from fault_tolerant_planner.core.scenario import Scenario
 import numpy as np
@@ -31,11 +41,11 @@ UNITS = {'time': 's', 'c': 'rad^2/(m^3 s)', 'jump': 'rad/s'}
 @dataclass(frozen=True)
 class CoefficientFile:
     """
-    A loaded c_k(t) file.
+    A loaded c(t) file.
 
     :ivar function: the coefficient function.
     :ivar locked_joint: the joint it was made for.
-    :ivar method: how it was made (``paper``: samples then fit).
+    :ivar method: how it was made (``paper``: samples then fit; ``direct``).
     :ivar data: the whole parsed file.
     :ivar no_gain: the c(t) does not beat c = 0 (written for study only); a planner that
         loads it should warn.
@@ -43,15 +53,16 @@ class CoefficientFile:
 
     function: CoefficientFunction | BernsteinCoefficient
     locked_joint: str
-    method: str
+    method: Method
     data: dict
     no_gain: bool = False
 
 
-def _header(scenario: Scenario, method: str) -> dict:
-    """Return what every c_k(t) file starts with: format, units, method, arm and path."""
+def _header(scenario: Scenario, method: Method) -> dict:
+    """Return what every c(t) file starts with: format, units, method, arm and path."""
     return {
-        'format': FORMAT, 'version': VERSION, 'units': dict(UNITS), 'method': method,
+        'format': FORMAT, 'version': VERSION, 'units': dict(UNITS),
+        'method': Method(method).value,
         'arm': {'name': scenario.arm.name, 'fingerprint': scenario.arm.fingerprint()},
         'path': {'scenario': scenario.name, 'fingerprint': scenario.path_fingerprint(),
                  'duration': scenario.duration, 'blend_time': scenario.blend_time,
@@ -60,8 +71,9 @@ def _header(scenario: Scenario, method: str) -> dict:
 
 
 def coefficient_file_data(scenario: Scenario, samples: SampleSet, fit: Fit, *,
-                          method: str = 'paper', verification: dict | None = None) -> dict:
-    """Return the mapping written to a c_k(t) file."""
+                          method: Method = Method.PAPER,
+                          verification: dict | None = None) -> dict:
+    """Return the mapping written to a c(t) file."""
     data = {
         **_header(scenario, method),
         'locked_joint': scenario.lock_joint,
@@ -88,12 +100,12 @@ def direct_file_data(scenario: Scenario, fit: DirectFit, *, locked_joint: str,
                      joints: list[str], verification: dict | None = None) -> dict:
     """Return the mapping written for a c(t) of :func:`direct_fit.fit_direct`."""
     data = {
-        **_header(scenario, 'direct'),
+        **_header(scenario, Method.DIRECT),
         'locked_joint': locked_joint, 'joints_considered': list(joints),
         'bernstein': {'degree': fit.function.degree, 'duration': fit.function.duration,
                       'weights': [float(b) for b in fit.function.weights]},
         'fit': {'iterations': fit.iterations, 'shrink': fit.shrink,
-                'objective': fit.objective},
+                'objective': Objective(fit.objective).value},
     }
     if verification is not None:
         data['verification'] = verification
@@ -108,7 +120,7 @@ def write_coefficient_file(path: str | Path, data: dict) -> None:
 def load_coefficient_file(path: str | Path, *, scenario: Scenario | None = None,
                           locked_joint: str | None = None) -> CoefficientFile:
     """
-    Load and check a c_k(t) file.
+    Load and check a c(t) file.
 
     :param scenario: if given, the file must have been made for its arm and path.
     :param locked_joint: if given, the file must have been made for this joint.
@@ -125,10 +137,11 @@ def load_coefficient_file(path: str | Path, *, scenario: Scenario | None = None,
     if data.get('units') != UNITS:
         raise ConfigError('units', f'expected {UNITS}, got {data.get("units")!r}',
                           source=source)
-    method = data.get('method', 'paper')
-    if method not in ('paper', 'direct'):
+    method = data.get('method', Method.PAPER.value)
+    if not isinstance(method, str) or method not in FILE_METHODS:
         raise ConfigError('method', f'must be paper or direct, got {method!r}', source=source)
-    function = (_paper_function(data, source) if method == 'paper'
+    method = Method(method)
+    function = (_paper_function(data, source) if method == Method.PAPER
                 else _direct_function(data, source))
     joint = require(data, 'locked_joint', source=source)
     if scenario is not None:

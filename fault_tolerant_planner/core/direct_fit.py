@@ -35,7 +35,7 @@ well, no shrink can be trusted to help and the result is a failure naming the br
 
 For a lock of an unknown joint the default weight of joint k is 1 / (its mean jump with
 c = 0), so the objective is the mean *relative* jump: otherwise the locks with large jumps that
-compensation cannot reduce decide c(t) alone. ``objective='max'`` minimises the worst weighted
+compensation cannot reduce decide c(t) alone. ``Objective.MAX`` minimises the worst weighted
 jump instead (the max over t of eq. 27/30 itself), through the smooth maximum
 (1/beta) log sum exp(beta m), which is convex in b like the mean; beta is set so that the
 smoothing is about 1 % of the initial worst jump.
@@ -45,6 +45,7 @@ from dataclasses import dataclass
 
 from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.joint_lock import healthy_mask
+from fault_tolerant_planner.core.methods import Objective
 from fault_tolerant_planner.core.path import TaskPath
 from fault_tolerant_planner.core.resolved_rate import rate_terms
 from fault_tolerant_planner.core.simulation import function_table, healthy_runs
@@ -103,7 +104,7 @@ class DirectFit:
     :ivar shrink: factor applied to b to pass the checks (1: none).
     :ivar sweeps: exact sweep per joint considered, {joint index: SweepResult}.
     :ivar uncompensated: the same with c = 0.
-    :ivar objective: ``'mean'`` or ``'max'``.
+    :ivar objective: what was minimised (:class:`methods.Objective`).
     :ivar success: the iteration converged and c(t) passes the checks (when a threshold was
         given).  :ivar reason: why not, in one line, if not.
     :ivar converged: the outer iteration settled and every inner solve converged.
@@ -116,7 +117,7 @@ class DirectFit:
     shrink: float
     sweeps: dict
     uncompensated: dict
-    objective: str = 'mean'
+    objective: Objective = Objective.MEAN
     success: bool = True
     reason: str = ''
     converged: bool = True
@@ -185,22 +186,24 @@ def _solve_surrogate(constants: np.ndarray, matrices: np.ndarray, joint_weights:
 def fit_direct(model: ArmModel, path: TaskPath, q0: np.ndarray, joints: list[int], *,
                joint_weights: np.ndarray | None = None, degree: int = 6,
                threshold: np.ndarray | None = None, iterations: int | None = None,
-               objective: str = 'mean', uncompensated: dict | None = None) -> DirectFit:
+               objective: Objective = Objective.MEAN, uncompensated: dict | None = None
+               ) -> DirectFit:
     """
     Optimise c(t) for the mean (or worst) jump over every lock step of ``joints``.
 
     :param joints: indices of the joints whose lock is considered.
     :param joint_weights: weight per joint (default: 1 / mean jump with c = 0).
-    :param objective: ``'mean'`` or ``'max'`` of the weighted jumps.
+    :param objective: mean or max of the weighted jumps (``'mean'`` and ``'max'`` also do).
     :param iterations: outer iterations at most (default :data:`MAX_ITERATIONS`); the
         result is not ``converged`` if b has not settled by then.
     :param degree: Bernstein degree p.
     :param threshold: l of eq. (26), shape (3,), m; None: no checks (and no shrink).
     :param uncompensated: {joint: SweepResult with c = 0} if already at hand.
     """
-    if objective not in ('mean', 'max'):
+    if objective not in tuple(Objective):
         raise ValueError(f"objective must be 'mean' or 'max', got {objective!r}")
-    worst = objective == 'max'
+    objective = Objective(objective)
+    worst = objective == Objective.MAX
     iterations = MAX_ITERATIONS if iterations is None else iterations
     zero = np.zeros(path.n_steps + 1)
     known = uncompensated or {}

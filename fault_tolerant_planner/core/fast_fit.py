@@ -1,7 +1,7 @@
 """
 The direct c(t) of eq. (30) in tens of milliseconds: Gauss-Newton on the jumps alone.
 
-The objective is that of :func:`direct_fit.fit_direct` (``objective='mean'``): c(t) =
+The objective is that of :func:`direct_fit.fit_direct` (``Objective.MEAN``): c(t) =
 tau (1 - tau) sum_j b_j B_j,p(tau) (eq. 32 built in), and the weighted mean over the lock
 steps f = 1..N (and the joints k considered) of the jump norm
 

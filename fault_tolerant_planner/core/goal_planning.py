@@ -21,7 +21,7 @@ planned on the :func:`reduced_arm.reduced_arm`), :func:`plan_goal`
 
 With several candidates, those whose lock already fails the checks with c = 0 are left out
 (as precompute does for ``--joint any``), each with its reason. The c(t) has the task's time
-axis: ``coefficient(t)`` for t in [0, T], zero outside.
+axis: ``c_of_t(t)`` for t in [0, T], zero outside.
 """
 
 from collections.abc import Iterable
@@ -35,6 +35,7 @@ from fault_tolerant_planner.core.fast_fit import FastFit, fit_fast
 from fault_tolerant_planner.core.fast_sweep import (
     DEFAULT_BACKEND, free_run, FreeRun, sweep_of_run)
 from fault_tolerant_planner.core.kinematics import forward_kinematics, position_jacobian
+from fault_tolerant_planner.core.methods import Method
 from fault_tolerant_planner.core.path import TaskPath
 from fault_tolerant_planner.core.reduced_arm import reduced_arm, ReducedArm
 from fault_tolerant_planner.core.safe_command import SafetySettings, TASK_DIMENSION
@@ -53,11 +54,11 @@ class GoalPlan:
     """
     The outcome of :func:`plan_goal`.
 
-    :ivar success: the goal is accepted (the path may be followed with ``coefficient``).
+    :ivar success: the goal is accepted (the path may be followed with ``c_of_t``).
     :ivar reason: one line: why it is rejected, or why c = 0 is used; ``''`` otherwise.
     :ivar path: the task path (None if rejected before it was made).
-    :ivar coefficient: c(t), rad^2/(m^3 s), t in s of the task (zero for c = 0).
-    :ivar method: ``'direct'`` (a verified c(t)) or ``'none'`` (c = 0).
+    :ivar c_of_t: c(t), rad^2/(m^3 s), t in s of the task (zero for c = 0).
+    :ivar method: ``Method.DIRECT`` (a verified c(t)) or ``Method.NONE`` (c = 0).
     :ivar expected_reduction: 1 - (weighted mean jump with c(t)) / (with c = 0) over every
         lock step of the candidates, from the verification sweeps (0 with c = 0).
     :ivar arm: the arm planned on (locked joints folded away) and how it maps to the full one.
@@ -75,8 +76,8 @@ class GoalPlan:
     success: bool
     reason: str
     path: TaskPath | None
-    coefficient: BernsteinCoefficient
-    method: str
+    c_of_t: BernsteinCoefficient
+    method: Method
     expected_reduction: float
     arm: ReducedArm | None
     locked: tuple[int, ...]
@@ -150,7 +151,7 @@ def plan_goal(model: ArmModel, q: np.ndarray, goal: np.ndarray, *,
     def reject(reason: str, path: TaskPath | None = None, arm: ReducedArm | None = None
                ) -> GoalPlan:
         timings['total'] = time.perf_counter() - started
-        return GoalPlan(False, reason, path, zero_c, 'none', 0.0, arm, locked,
+        return GoalPlan(False, reason, path, zero_c, Method.NONE, 0.0, arm, locked,
                         timings=timings)
 
     healthy = n - len(locked)
@@ -199,22 +200,22 @@ def plan_goal(model: ArmModel, q: np.ndarray, goal: np.ndarray, *,
             notes.append('no candidate whose lock passes the checks with c = 0')
     mark('c0_sweeps')
 
-    def accept(coefficient, method, reason, fit, check, used, fit_check=None):
+    def accept(c_of_t, method, reason, fit, check, used, fit_check=None):
         zero_mean = {names[k]: zero_sweeps[k].average_jump for k in joints}
         mean = {names[k]: used[k].average_jump for k in joints}
         reduction = 0.0
-        if method == 'direct':
+        if method == Method.DIRECT:
             weights = dict(zip(joints, fit.joint_weights))
             reduction = 1.0 - (sum(weights[k] * used[k].average_jump for k in joints)
                                / sum(weights[k] * zero_sweeps[k].average_jump
                                      for k in joints))
         timings['total'] = time.perf_counter() - started
-        return GoalPlan(True, reason, path, coefficient, method, float(reduction), reduced,
+        return GoalPlan(True, reason, path, c_of_t, method, float(reduction), reduced,
                         locked, tuple(reduced.healthy[k] for k in joints), left_out, mean,
                         zero_mean, check, fit_check, fit, timings)
 
     if not joints:
-        return accept(zero_c, 'none', '; '.join(notes) or 'no lock candidate', None,
+        return accept(zero_c, Method.NONE, '; '.join(notes) or 'no lock candidate', None,
                       None, {})
     fit = fit_fast(arm, path, q0, joints, degree=degree, backend=backend)
     mark('fit')
@@ -226,13 +227,13 @@ def plan_goal(model: ArmModel, q: np.ndarray, goal: np.ndarray, *,
         [sweeps[k] for k in joints])
     mark('verification')
     if not why:
-        return accept(fit.function, 'direct', '; '.join(notes + ([] if fit.converged else [
+        return accept(fit.function, Method.DIRECT, '; '.join(notes + ([] if fit.converged else [
             fit.reason])), fit, check, sweeps, check)
     zero_check = check_coefficient(arm, path, q0, kept, threshold)
     reason = f'c(t) not used, c = 0 instead: {why}'
     if not zero_check.ok:
         reason += f'; with c = 0 a lock breaks a limit as well: {zero_check.reason}'
-    return accept(zero_c, 'none', '; '.join(notes + [reason]), fit, zero_check, zero_sweeps,
+    return accept(zero_c, Method.NONE, '; '.join(notes + [reason]), fit, zero_check, zero_sweeps,
                   check)
 
 

@@ -27,7 +27,7 @@ import math
 import threading
 import weakref
 
-from fault_tolerant_planner.core.arm_model import ArmModel
+from fault_tolerant_planner.core.arm_model import ArmModel, Convention
 from fault_tolerant_planner.core.link_table import link_basis, LinkTable
 from fault_tolerant_planner.core.vector3 import cross
 import numpy as np
@@ -114,7 +114,7 @@ def chain_constants(model: ArmModel) -> ChainConstants:
         return entry[1]
     n = model.n_joints
     table = model.link_table
-    standard = model.convention == 'standard'
+    standard = model.convention == Convention.STANDARD
     if not _axis_layout_holds(table, standard):
         raise ValueError(f'{model.name}: links are neither standard DH nor z-aligned')
     basis = np.ascontiguousarray(link_basis(table).reshape(n, 16, 3))

@@ -131,17 +131,23 @@ def _shift(x: float, y: float, z: float) -> np.ndarray:
     return matrix
 
 
-def dh_link_table(convention: str, d: np.ndarray, a: np.ndarray, alpha: np.ndarray
+def dh_link_table(standard: bool, d: np.ndarray, a: np.ndarray, alpha: np.ndarray
                   ) -> LinkTable:
     """
     Return the :class:`LinkTable` of a DH table (theta_i stays the model's offset).
 
     Standard: B_i = I, k_i = z, F_i = Tz(d_i) Tx(a_i) Rx(alpha_i); modified:
     B_i = Rx(alpha_{i-1}) Tx(a_{i-1}), k_i = z, F_i = Tz(d_i).
+
+    :param standard: standard DH (``arm_model.Convention.STANDARD``); False: modified DH
+        (this module sits below :mod:`arm_model` and does not import it).
+    :param d: d_i, shape (n,), m.  :param a: a_i (modified: a_{i-1}), shape (n,), m.
+    :param alpha: alpha_i (modified: alpha_{i-1}), shape (n,), rad.
+    :return: the link form of the table.
     """
     n = len(d)
     axes = np.tile(Z, (n, 1))
-    if convention == 'standard':
+    if standard:
         after = np.array([_shift(0.0, 0.0, d[i]) @ _shift(a[i], 0.0, 0.0) @ _rot_x(alpha[i])
                           for i in range(n)])
         return LinkTable(before=np.broadcast_to(np.eye(4), (n, 4, 4)), axes=axes, after=after)

@@ -24,7 +24,7 @@ null are nan, as in the numpy path.
 
 import time
 
-from fault_tolerant_planner.core.arm_model import ArmModel
+from fault_tolerant_planner.core.arm_model import ArmModel, Convention
 from fault_tolerant_planner.core.kinematics import chain_constants
 from fault_tolerant_planner.core.link_table import LinkTable
 import numpy as np
@@ -342,7 +342,7 @@ def warm_up() -> float:
     links = LinkTable(before=np.broadcast_to(shift, (4, 4, 4)),
                       axes=np.tile([0.0, 0.0, 1.0], (4, 1)),
                       after=np.broadcast_to(np.eye(4), (4, 4, 4)))
-    arm = ArmModel(name='warm_up', convention='urdf', joint_names=('a', 'b', 'c', 'd'),
+    arm = ArmModel(name='warm_up', convention=Convention.URDF, joint_names=('a', 'b', 'c', 'd'),
                    links=links)
     velocity = np.zeros((3, 3))
     healthy = np.ones(4, dtype=bool)

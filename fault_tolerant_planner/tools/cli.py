@@ -1,7 +1,7 @@
 """
 ftplanner: offline planning, reproduction of the paper, closed-loop runs and their review.
 
-Subcommands: ``precompute`` (make c_k(t) and write the file the planner node loads),
+Subcommands: ``precompute`` (make c(t) and write the c(t) file the planner node loads),
 ``reproduce`` (the paper's Sections 4.2-4.4 side by side with its values), ``report`` (the
 extensions beyond the paper), ``simulate`` (one run as CSV), ``demo`` (the ROS nodes in closed
 loop with a lock, recorded to MCAP) and ``review`` (a recording read back). Units: s, rad,
@@ -19,10 +19,11 @@ from pathlib import Path
 import sys
 
 from fault_tolerant_planner.core.errors import InfeasibleScenarioError, PlannerError
+from fault_tolerant_planner.core.methods import FILE_METHODS, Method, Objective
 from fault_tolerant_planner.paths import config_file
 
 # numpy, scipy and the core are imported in the commands that need them, so that
-# ``ftplanner --help`` and the parser stay light.
+# ``ftplanner --help`` and the parser stay light (core.methods imports only enum).
 
 EXIT_USAGE = 2            # bad arguments, unreadable or malformed files
 EXIT_INFEASIBLE = 3       # no c(t) passes the checks, or the scenario's c = 0 path fails them
@@ -54,7 +55,7 @@ def _load_scenario(name: str):
 
 
 def run_precompute(args: argparse.Namespace) -> int:
-    """Make c_k(t) with :func:`pipeline.precompute`; print one line; exit code by outcome."""
+    """Make c(t) with :func:`pipeline.precompute`; print one line; exit code by outcome."""
     from fault_tolerant_planner.tools.pipeline import precompute, Status
     result = precompute(_load_scenario(args.scenario), joint=args.joint, method=args.method,
                         degree=args.degree, objective=args.objective,
@@ -65,7 +66,7 @@ def run_precompute(args: argparse.Namespace) -> int:
     joint = result.joint
     if result.written is not None:
         marked = ' (no gain: written for study only)' if result.status is Status.NO_GAIN else ''
-        print(f'c_k(t) ({result.method}) for {joint} written to {result.written}{marked}: '
+        print(f'c(t) ({result.method}) for {joint} written to {result.written}{marked}: '
               f'{result.summary}')
     if result.status is Status.OK:
         return 0
@@ -121,9 +122,9 @@ def run_simulate(args: argparse.Namespace) -> int:
     from fault_tolerant_planner.core.trajectory import simulate
     scenario = _load_scenario(args.scenario)
     path = scenario.path()
-    if args.ck is not None:
+    if args.coefficient_file is not None:
         joint = args.lock or scenario.lock_joint
-        c = load_coefficient_file(args.ck, scenario=scenario,
+        c = load_coefficient_file(args.coefficient_file, scenario=scenario,
                                   locked_joint=joint).function(path.times)
     else:
         c = args.c
@@ -198,7 +199,8 @@ def run_demo(args: argparse.Namespace) -> int:
     result = run_demo(DemoOptions(scenario=args.scenario, lock=args.lock, at=args.at or 0.0,
                                   c0=args.c0, out=out, unreported=args.unreported,
                                   feedback_gain=args.feedback_gain,
-                                  coefficient_file=Path(args.ck) if args.ck else None))
+                                  coefficient_file=(Path(args.coefficient_file)
+                                                    if args.coefficient_file else None)))
     (out / 'summary.json').write_text(json.dumps(result, indent=2))
     print(json.dumps(result, indent=2) if args.json else format_summary(result))
     return 0
@@ -209,20 +211,22 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog='ftplanner', description=__doc__,
                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest='command', required=True, parser_class=_Parser)
-    pre = sub.add_parser('precompute', help='sample and fit c_k(t), write the c_k(t) file')
+    pre = sub.add_parser('precompute', help='make c(t) for a lock, write the c(t) file')
     pre.add_argument('--scenario', default='scenario_4_3.yaml',
                      help='scenario YAML (a name in config/ or a path)')
     pre.add_argument('--joint', help="locked joint (default: the scenario's lock.joint), "
                      'or "any" for a lock of an unknown joint (direct method)')
-    pre.add_argument('--method', choices=('paper', 'direct'), default='paper',
+    pre.add_argument('--method', choices=[m.value for m in FILE_METHODS],
+                     default=Method.PAPER.value,
                      help='paper: sample optimal constants and fit (Section 3.3); direct: '
                      'optimise c(t) for the mean jump over every lock time')
     pre.add_argument('--degree', type=int, default=6, help='Bernstein degree (direct)')
-    pre.add_argument('--objective', choices=('mean', 'max'), default='mean',
+    pre.add_argument('--objective', choices=[o.value for o in Objective],
+                     default=Objective.MEAN.value,
                      help='direct: minimise the mean or the worst (weighted) jump')
     pre.add_argument('--weights', help='joint weights for --joint any, e.g. joint_1=1,'
                      "joint_2=2 (default: 1 / each joint's uncompensated mean jump)")
-    pre.add_argument('--out', required=True, help='c_k(t) YAML file to write')
+    pre.add_argument('--out', required=True, help='c(t) file (YAML) to write')
     pre.add_argument('--allow-no-gain', action='store_true',
                      help='write a c(t) that passes the checks but does not beat c = 0, '
                      'marked no_gain in the file (for study; exit code 4 all the same)')
@@ -241,7 +245,8 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument('--scenario', default='scenario_4_3.yaml')
     group = sim.add_mutually_exclusive_group()
     group.add_argument('--c', type=float, default=0.0, help='constant c, rad^2/(m^3 s)')
-    group.add_argument('--ck', help='c_k(t) file from precompute')
+    group.add_argument('--coefficient-file', '--ck', metavar='FILE',
+                       help='c(t) file from precompute (--ck: the same)')
     sim.add_argument('--lock', metavar='JOINT', help='joint that locks')
     sim.add_argument('--at', type=float, metavar='T', help='lock time, s')
     sim.add_argument('--feedback-gain', type=float, default=0.0, metavar='K',
@@ -256,7 +261,8 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument('--lock', metavar='JOINT', help='joint to lock (default: none)')
     demo.add_argument('--at', type=float, metavar='T', help='task time of the lock, s')
     demo.add_argument('--c0', action='store_true', help='no compensation (c = 0)')
-    demo.add_argument('--ck', help='c_k(t) file (default: precomputed into the output)')
+    demo.add_argument('--coefficient-file', '--ck', metavar='FILE',
+                      help='c(t) file (default: precomputed into the output; --ck: the same)')
     demo.add_argument('--out', help='output folder (default runs/demo_<UTC time>)')
     demo.add_argument('--feedback-gain', type=float, metavar='K',
                       help='task-space feedback gain, 1/s (default 5; 0: open loop)')

@@ -16,6 +16,7 @@ from fault_tolerant_planner.core.direct_fit import DirectFit, fit_direct
 from fault_tolerant_planner.core.errors import PlannerError
 from fault_tolerant_planner.core.fitting import Fit, fit_coefficient_function
 from fault_tolerant_planner.core.kinematics import position_jacobian
+from fault_tolerant_planner.core.methods import FILE_METHODS, Method, Objective
 from fault_tolerant_planner.core.optimizer import ConstantCResult, optimize_constant_c
 from fault_tolerant_planner.core.sampling import sample_lock_steps, sample_optimal_c, SampleSet
 from fault_tolerant_planner.core.scenario import Scenario
@@ -117,7 +118,7 @@ def recoverable_joints(scenario: Scenario) -> tuple[list[int], dict[int, str], d
 
 
 def direct_lock(scenario: Scenario, joints: list[int], *, weights: np.ndarray | None = None,
-                degree: int = 6, objective: str = 'mean',
+                degree: int = 6, objective: Objective = Objective.MEAN,
                 uncompensated: dict | None = None) -> DirectFit:
     """Optimise c(t) directly for the mean (or worst) jump over every lock time, checked."""
     return fit_direct(scenario.arm, scenario.path(), scenario.start_configuration, joints,
@@ -141,7 +142,8 @@ class PrecomputeResult:
     What :func:`precompute` made, whether it may be used, and why not.
 
     :ivar status: see :class:`Status`.  :ivar reason: one line, ``''`` when OK.
-    :ivar method: ``'paper'`` or ``'direct'``.  :ivar joint: the joint asked for, or ``any``.
+    :ivar method: :class:`methods.Method` (paper or direct).  :ivar joint: the joint asked
+        for, or ``any``.
     :ivar joints: the joints the c(t) was made and checked for.
     :ivar joints_left_out: for ``any``, the joints left out, {name: reason}.
     :ivar verification: per joint (the paper method: one), average and max jump with c = 0
@@ -153,7 +155,7 @@ class PrecomputeResult:
 
     status: Status
     reason: str
-    method: str
+    method: Method
     joint: str
     joints: list[str] = field(default_factory=list)
     joints_left_out: dict[str, str] = field(default_factory=dict)
@@ -168,8 +170,9 @@ class PrecomputeResult:
         return self.status is Status.OK
 
 
-def precompute(scenario: Scenario, *, joint: str | None = None, method: str = 'paper',
-               degree: int = 6, objective: str = 'mean',
+def precompute(scenario: Scenario, *, joint: str | None = None,
+               method: Method = Method.PAPER, degree: int = 6,
+               objective: Objective = Objective.MEAN,
                weights: dict[str, float] | None = None, out: str | Path | None = None,
                allow_no_gain: bool = False, progress: Progress = _silent) -> PrecomputeResult:
     """
@@ -179,33 +182,35 @@ def precompute(scenario: Scenario, *, joint: str | None = None, method: str = 'p
     joint it is made for (:func:`verification.check_coefficient`: joint speed and acceleration
     of the lock-free and of each locked run, eq. 12; the position threshold, eq. 26; the step
     at every segment point) and must beat c = 0 on the objective it reports (the mean jump;
-    with ``objective='max'`` the worst jump; for ``any`` the weighted mean or worst of the
+    with ``Objective.MAX`` the worst jump; for ``any`` the weighted mean or worst of the
     joints considered, and no joint's mean jump may grow), by at least :data:`MIN_GAIN`.
     Nothing is written otherwise, except a no-gain c(t) with ``allow_no_gain``, marked
     ``no_gain: true`` in the file.
 
     :param joint: joint name, ``'any'`` (direct method) or None (the scenario's lock joint).
-    :param method: ``'paper'`` (Section 3.3: samples, fit, segment points) or ``'direct'``.
-    :param degree: Bernstein degree (direct).  :param objective: ``'mean'`` or ``'max'``
-        (direct).
+    :param method: ``Method.PAPER`` (Section 3.3: samples, fit, segment points) or
+        ``Method.DIRECT`` (the plain words ``'paper'``, ``'direct'`` also do).
+    :param degree: Bernstein degree (direct).  :param objective: ``Objective.MEAN`` or
+        ``Objective.MAX`` (direct; ``'mean'``, ``'max'`` also do).
     :param weights: {joint name: weight} for ``any`` (default: 1 / uncompensated mean jump).
     :param out: file to write (None: write nothing).
     :raises PlannerError: a request that cannot be made (unknown joint or weight name,
         ``any`` with the paper method).
     """
-    if method not in ('paper', 'direct'):
+    if method not in FILE_METHODS:
         raise PlannerError(f"method must be 'paper' or 'direct', got {method!r}")
+    method = Method(method)
     joint = joint or scenario.lock_joint
-    if joint == ANY_JOINT and method == 'paper':
+    if joint == ANY_JOINT and method == Method.PAPER:
         raise PlannerError('--joint any needs --method direct (the paper fits one joint)')
-    if method == 'paper' and objective != 'mean':
+    if method == Method.PAPER and objective != Objective.MEAN:
         raise PlannerError('the paper method minimises the jump at each sampled lock time: '
                            'objective max needs --method direct')
     names = scenario.arm.joint_names
     if joint != ANY_JOINT:
         joint = names[scenario.arm.joint_index(joint)]
         scenario = replace(scenario, lock_joint=joint)
-    if method == 'paper':
+    if method == Method.PAPER:
         result = _precompute_paper(scenario, progress)
     else:
         result = _precompute_direct(scenario, joint, degree=degree, objective=objective,
@@ -248,17 +253,17 @@ def _figures(before: SweepResult, after: SweepResult) -> dict:
 MIN_GAIN = 1e-3   # c(t) must beat c = 0 on its objective by at least 0.1 %
 
 
-def _gain_failure(before: dict, after: dict, weights: dict, objective: str) -> str:
+def _gain_failure(before: dict, after: dict, weights: dict, objective: Objective) -> str:
     """
     Why c(t) does not beat c = 0 on its objective by :data:`MIN_GAIN`, or ``''``.
 
     :param before: {joint name: SweepResult with c = 0}; :param after: with c(t).
     """
     def value(sweeps: dict) -> float:
-        if objective == 'max':
+        if objective == Objective.MAX:
             return max(weights[n] * float(sweeps[n].jump_norm.max()) for n in sweeps)
         return sum(weights[n] * sweeps[n].average_jump for n in sweeps) / sum(weights.values())
-    label = 'worst' if objective == 'max' else 'mean'
+    label = 'worst' if objective == Objective.MAX else 'mean'
     if len(before) > 1:
         label = f'weighted {label}'
     zero, made = value(before), value(after)
@@ -276,7 +281,7 @@ def _gain_failure(before: dict, after: dict, weights: dict, objective: str) -> s
 def _precompute_paper(scenario: Scenario, progress: Progress) -> PrecomputeResult:
     """Section 3.3 (samples, fit, segment points), checked."""
     k, joint = scenario.lock_index, scenario.lock_joint
-    common = {'method': 'paper', 'joint': joint, 'joints': [joint]}
+    common = {'method': Method.PAPER, 'joint': joint, 'joints': [joint]}
     path = scenario.path()
     try:
         sample_lock_steps(path.n_steps, scenario.sampling.failure_times)
@@ -310,11 +315,11 @@ def _precompute_paper(scenario: Scenario, progress: Progress) -> PrecomputeResul
     if not check.ok:
         return PrecomputeResult(Status.INFEASIBLE, check.reason, **common)
     gain = _gain_failure({joint: unknown.sweep_before}, {joint: unknown.sweep_after},
-                         {joint: 1.0}, 'mean')
+                         {joint: 1.0}, Objective.MEAN)
     return PrecomputeResult(Status.NO_GAIN if gain else Status.OK, gain, **common)
 
 
-def _precompute_direct(scenario: Scenario, joint: str, *, degree: int, objective: str,
+def _precompute_direct(scenario: Scenario, joint: str, *, degree: int, objective: Objective,
                        weights: dict[str, float] | None) -> PrecomputeResult:
     """c(t) optimised for eq. (30), checked."""
     names = scenario.arm.joint_names
@@ -324,7 +329,8 @@ def _precompute_direct(scenario: Scenario, joint: str, *, degree: int, objective
         left_out = {names[k]: reason for k, reason in bad.items()}
         if not joints:
             return PrecomputeResult(Status.INFEASIBLE, 'no joint whose lock passes the checks '
-                                    'with c = 0', 'direct', joint, joints_left_out=left_out)
+                                    'with c = 0', Method.DIRECT, joint,
+                                    joints_left_out=left_out)
     else:
         joints, zero_sweeps = [scenario.arm.joint_index(joint)], None
     considered = [names[k] for k in joints]
@@ -346,7 +352,7 @@ def _precompute_direct(scenario: Scenario, joint: str, *, degree: int, objective
     if left_out:
         data['joints_left_out'] = list(left_out)
     summary = ', '.join(f'{name} {row["reduction"]:.1%}' for name, row in figures.items())
-    common = {'method': 'direct', 'joint': joint, 'joints': considered,
+    common = {'method': Method.DIRECT, 'joint': joint, 'joints': considered,
               'joints_left_out': left_out, 'verification': figures, 'data': data,
               'summary': summary}
     if not passed:

@@ -14,6 +14,7 @@
 
 from fault_tolerant_planner.core.coefficient_file import ANY_JOINT
 from fault_tolerant_planner.core.delayed_lock import simulate_loop
+from fault_tolerant_planner.core.methods import FILE_METHODS, Method
 from fault_tolerant_planner.core.online_planner import DEFAULT_GAIN
 from fault_tolerant_planner.core.scenario import Scenario
 from fault_tolerant_planner.tools.pipeline import direct_lock, precompute, unknown_lock
@@ -46,13 +47,13 @@ def beyond_the_paper(scenario: Scenario) -> dict:
                           'healthy_max_step_change': before.healthy_max_step,
                           'max_position_deviation_m':
                               before.max_deviation.max(axis=0).tolist()},
-        'paper': _sweep_figures(before, paper.sweep_after),
-        'direct': _sweep_figures(before, direct.sweeps[k]),
+        Method.PAPER.value: _sweep_figures(before, paper.sweep_after),
+        Method.DIRECT.value: _sweep_figures(before, direct.sweeps[k]),
     }
     joints = {}
     for j in range(scenario.arm.n_joints):
         row = {}
-        for method in ('paper', 'direct'):
+        for method in FILE_METHODS:
             made = precompute(scenario, joint=names[j], method=method)
             entry = {'status': made.status.value, 'reason': made.reason}
             figures = made.verification.get(names[j])
@@ -60,13 +61,13 @@ def beyond_the_paper(scenario: Scenario) -> dict:
                 entry.update(avg_reduction=figures['reduction'],
                              max_reduction=figures['max_reduction'])
                 row['avg_jump_uncompensated'] = figures['avg_jump_before']
-            row[method] = entry
+            row[method.value] = entry
         joints[names[j]] = row
-    shared = precompute(scenario, joint=ANY_JOINT, method='direct')
+    shared = precompute(scenario, joint=ANY_JOINT, method=Method.DIRECT)
     for name, row in joints.items():
         row['recoverable'] = name in shared.joints
-        if name in shared.joints and 'avg_reduction' in row['direct']:
-            row['own_reduction'] = row['direct']['avg_reduction']
+        if name in shared.joints and 'avg_reduction' in row[Method.DIRECT]:
+            row['own_reduction'] = row[Method.DIRECT]['avg_reduction']
             row['unknown_joint_reduction'] = shared.verification[name]['reduction']
             row['gives_up'] = row['own_reduction'] - row['unknown_joint_reduction']
         elif name in shared.joints_left_out:
@@ -105,7 +106,7 @@ def format_report(figures: dict) -> str:
              'interval); rad/s, m',
              '                      avg jump   max jump   avg red.  max red.  healthy step'
              '  max deviation x, y, z (mm)']
-    for name in ('uncompensated', 'paper', 'direct'):
+    for name in ('uncompensated', *FILE_METHODS):
         row = m[name]
         lines.append(
             f'{name:<20} {row["avg_jump"]:10.4e} {row["max_jump"]:10.4e} '
@@ -118,7 +119,7 @@ def format_report(figures: dict) -> str:
     reasons = []
     for name, row in figures['joints'].items():
         cells = []
-        for method in ('paper', 'direct'):
+        for method in FILE_METHODS:
             entry = row[method]
             if entry['status'] == 'ok':
                 cells.append(f'{_pct(entry["avg_reduction"]):>9} '
