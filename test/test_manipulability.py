@@ -1,4 +1,4 @@
-"""Manipulability and its gradient: finite differences, the Hessian form, singular values."""
+"""Manipulability and its gradient: finite differences, singular values, the 3x3 inverse."""
 
 from fault_tolerant_planner.core import kinematics as kin
 from fault_tolerant_planner.core.joint_lock import healthy_mask
@@ -31,23 +31,6 @@ def test_gradient_matches_central_differences(arm, configurations, locked):
         np.testing.assert_allclose(general.w[k], _w(arm, q, mask), rtol=1e-12)
     # The O(n) closed form used by the rate law equals the Hessian contraction.
     np.testing.assert_allclose(terms.w, general.w, rtol=1e-12)
-
-
-@pytest.mark.parametrize('locked', [(), (1,)])
-def test_fast_gradient_equals_hessian_form(arm, configurations, locked):
-    from fault_tolerant_planner.core.manipulability import position_manipulability_gradient
-    from fault_tolerant_planner.core.vector3 import cross
-    mask = healthy_mask(7, locked)
-    frames = kin.joint_frames(arm, configurations)
-    jac = kin.position_jacobian_from_frames(frames)
-    hessian = kin.position_jacobian_derivative(frames, jac)[..., mask, :][..., mask]
-    general = manipulability_with_gradient(jac[..., mask], hessian)
-    columns = np.where(mask[:, None], cross(frames.axes, frames.end_effector[:, None]
-                                            - frames.origins), 0.0)
-    rows = np.zeros((24, 7, 3))
-    rows[:, mask] = general.pseudoinverse
-    fast = position_manipulability_gradient(columns, frames.axes, rows, general.w)
-    np.testing.assert_allclose(fast[:, mask], general.gradient, rtol=1e-10, atol=1e-9)
 
 
 def test_manipulability_is_the_product_of_singular_values(arm, configurations):

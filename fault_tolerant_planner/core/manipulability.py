@@ -10,6 +10,15 @@ equivalent to the paper's row-by-row determinant expansion (eq. 23, 25) and chea
 reduced manipulability ^kw (eq. 21) J and H are restricted to the healthy joints, both as
 columns and as differentiation variables. Units for the position Jacobian (r = 3, J in m/rad,
 rad taken as dimensionless): w in m^3, dw/dq in m^3/rad.
+
+For the position Jacobian the Hessian is closed-form, H[:, l, i] = z_i x j_l (i <= l) and
+z_l x j_i (i > l) (see :mod:`kinematics`), and with the rows J^+_l of the pseudoinverse the
+scalar triple product turns w tr(J^+ H_i) into an O(n) sum,
+
+    dw/dq_i = w ( z_i . sum_{l >= i} (j_l x J^+_l)  +  j_i . sum_{l < i} (J^+_l x z_l) ),
+
+the form the planner's rate terms evaluate (:mod:`resolved_rate`, :mod:`rate_kernel`; checked
+against central differences in ``test_fast_paths``). Locked joints: zero rows J^+_l.
 """
 
 from dataclasses import dataclass
@@ -77,30 +86,3 @@ def manipulability_with_gradient(jacobian: np.ndarray, derivative: np.ndarray
         w = np.sqrt(np.where(det > 0, det, np.nan))
     trace = np.einsum('...la,...ali->...i', pseudoinverse, derivative)
     return Manipulability(w=w, gradient=w[..., None] * trace, pseudoinverse=pseudoinverse)
-
-
-def position_manipulability_gradient(columns: np.ndarray, axes: np.ndarray,
-                                     pseudoinverse_rows: np.ndarray, w: np.ndarray
-                                     ) -> np.ndarray:
-    """
-    Gradient of the position manipulability in O(n), from the closed-form Hessian.
-
-    With H[:, l, i] = z_i x j_l (i <= l) and z_l x j_i (i > l) (see :mod:`kinematics`) and
-    rows J^+_l of the pseudoinverse, dw/dq_i = w tr(J^+ H_i) becomes, by the scalar triple
-    product,
-
-        dw/dq_i = w ( z_i . sum_{l >= i} (j_l x J^+_l)  +  j_i . sum_{l < i} (J^+_l x z_l) ).
-
-    Locked joints are handled by passing zero rows for them in ``pseudoinverse_rows``; their
-    own entries of the result must then be discarded.
-
-    :param columns: Jacobian columns j_l as rows, shape (..., n, 3), m/rad.
-    :param axes: joint axes z_l, shape (..., n, 3).
-    :param pseudoinverse_rows: J^+ rows, shape (..., n, 3), rad/m.
-    :param w: manipulability, shape (...), m^3.
-    :return: dw/dq, shape (..., n), m^3/rad.
-    """
-    suffix = np.cumsum(cross(columns, pseudoinverse_rows)[..., ::-1, :], axis=-2)[..., ::-1, :]
-    terms = cross(pseudoinverse_rows, axes)
-    prefix = np.cumsum(terms, axis=-2) - terms
-    return w[..., None] * (dot(axes, suffix) + dot(columns, prefix))
