@@ -1,4 +1,5 @@
-"""What every node of the package shares: parameters, counted publishers, the main loop.
+"""
+What every node of the package shares: parameters, counted publishers, the main loop.
 
 The main loop follows the Jazzy idiom (``rclpy.init`` installs rclpy's own SIGINT/SIGTERM
 handling; a signal shuts the context down and the spin returns) with one addition: SIGINT and
@@ -17,6 +18,8 @@ import signal
 import sys
 import time
 
+from fault_tolerant_planner.core.errors import ConfigError, PlannerError
+from fault_tolerant_planner.exit_codes import EXIT_CONFIG, EXIT_OK
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 import rclpy
 from rclpy.exceptions import (
@@ -24,9 +27,6 @@ from rclpy.exceptions import (
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.task import Future
-
-from fault_tolerant_planner.core.errors import ConfigError, PlannerError
-from fault_tolerant_planner.exit_codes import EXIT_CONFIG, EXIT_OK
 
 LINGER_S = 0.1
 """How long a stopping node waits before it is destroyed, s (as ``ros2 topic pub``'s
@@ -48,7 +48,8 @@ def unblock_stop_signals() -> None:
 
 
 class CountingPublisher:
-    """A publisher that counts what it published (for the checks of a recording).
+    """
+    A publisher that counts what it published (for the checks of a recording).
 
     With ``when_subscribed`` a message is published only while a subscription is matched
     (diagnostics: a volatile message sent before any reader matched is lost to everyone).
@@ -60,11 +61,21 @@ class CountingPublisher:
         self._when_subscribed = when_subscribed
 
     def publish(self, msg) -> None:
-        """Publish and count (or skip, when nobody listens and ``when_subscribed``)."""
+        """
+        Publish and count (or skip, when nobody listens and ``when_subscribed``).
+
+        Stop signals are held from the publish to the count: rclpy passes SIGINT on to
+        Python, whose KeyboardInterrupt could otherwise fall between the two, and the counts
+        written at exit would miss a message the recording holds.
+        """
         if self._when_subscribed and self._publisher.get_subscription_count() == 0:
             return
-        self._publisher.publish(msg)
-        self._counts[self._publisher.topic_name] += 1
+        previous = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+        try:
+            self._publisher.publish(msg)
+            self._counts[self._publisher.topic_name] += 1
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
     def __getattr__(self, name):
         """Everything else is the wrapped publisher's."""
@@ -72,14 +83,16 @@ class CountingPublisher:
 
 
 class PackageNode(Node):
-    """A node of this package: declared parameters, counted publishers, a clean exit.
+    """
+    A node of this package: declared parameters, counted publishers, a clean exit.
 
     Parameter ``counts_file`` (default empty: none): a path where the node writes, when it
     exits, a JSON object ``{topic: messages published}`` (what a recording must hold).
     """
 
     def __init__(self, node_name: str, **node_options) -> None:
-        """Create the node ``node_name`` and declare ``counts_file``.
+        """
+        Create the node ``node_name`` and declare ``counts_file``.
 
         :param node_options: passed to :class:`rclpy.node.Node` (context, overrides, ...).
         """
@@ -94,7 +107,8 @@ class PackageNode(Node):
                         floating_range: tuple[float, float] | None = None,
                         integer_range: tuple[int, int] | None = None,
                         read_only: bool = True):
-        """Declare a parameter with a descriptor and return its value.
+        """
+        Declare a parameter with a descriptor and return its value.
 
         :raises ConfigError: the value given at start is outside the range or of another type.
         """
@@ -122,7 +136,7 @@ class PackageNode(Node):
                                  self.publish_counts, when_subscribed=when_subscribed)
 
     def exit_code(self) -> int:
-        """The process's exit code once the node stops (0 unless a node says otherwise)."""
+        """Return the process's exit code once the node stops (0 unless a node says otherwise)."""
         return EXIT_OK
 
     def finish(self) -> None:
@@ -147,7 +161,8 @@ def _first_line(exc: Exception) -> str:
 
 def run_node(factory: Callable[[], PackageNode], node_name: str,
              args: list[str] | None = None) -> int:
-    """Run one node until SIGINT, SIGTERM or its :attr:`~PackageNode.stop_future`.
+    """
+    Run one node until SIGINT, SIGTERM or its :attr:`~PackageNode.stop_future`.
 
     :param factory: builds the node (after ``rclpy.init``).
     :param node_name: the node's name, for the start-up error line.
