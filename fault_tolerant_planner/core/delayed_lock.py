@@ -61,13 +61,13 @@ class LoopRun:
         return np.abs(self.deviation).max(axis=0)
 
 
-def simulate_loop(model: ArmModel, path: TaskPath, q0: np.ndarray, c_of_t: np.ndarray, *,
+def simulate_loop(model: ArmModel, path: TaskPath, q0: np.ndarray, c_table: np.ndarray, *,
                   locked: tuple[int, ...] = (), lock_step: int | None = None,
                   delay_steps: int = 0, gain: float = 0.0) -> LoopRun:
     """
     Run the task one step at a time (eq. 18-19) with a late switch and feedback.
 
-    :param c_of_t: c at each step, shape (N + 1,), rad^2/(m^3 s).
+    :param c_table: c at each step, shape (N + 1,), rad^2/(m^3 s).
     :param locked: joints that lock at ``lock_step``.
     :param delay_steps: d, control intervals between the lock and the planner's switch.
     :param gain: K of the task-space feedback, 1/s (0: open loop, as the paper).
@@ -91,7 +91,7 @@ def simulate_loop(model: ArmModel, path: TaskPath, q0: np.ndarray, c_of_t: np.nd
                 applied[s + 1] = 0.0
             break                                        # the hold after the task is zero
         xd = path.velocity[s] + gain * (path.position[s] - probe.position)
-        qd[s + 1] = rate_terms(model, q, xd, mask).command(c_of_t[s])
+        qd[s + 1] = rate_terms(model, q, xd, mask).command(c_table[s])
         applied[s + 1] = np.where(reduced, qd[s + 1], 0.0) if frozen else qd[s + 1]
         q = q + applied[s + 1] * path.dt
     return LoopRun(times=path.times, q=qs, qd=qd, applied=applied, position=position,

@@ -27,7 +27,7 @@ norm <= 1e-6 of the objective value (b in units of 1e-3), i.e. flat to rounding;
 result says which iteration failed and why. The best exact iterate is kept (the fixed point
 can overshoot).
 
-The result is then checked at every control tick with the exact sweeps
+The result is then checked at every step with the exact sweeps
 (:func:`verification.check_coefficient`: eq. 12 for the lock-free run and every locked run,
 the position threshold of eq. 26). If it fails and c = 0 passes, b is shrunk towards 0 by
 bisection on the factor (8 halvings, the largest passing factor kept); if c = 0 fails as
@@ -125,10 +125,10 @@ class DirectFit:
     joint_weights: np.ndarray | None = None
 
 
-def _jump_model(model: ArmModel, path: TaskPath, q0: np.ndarray, c_of_t: np.ndarray,
+def _jump_model(model: ArmModel, path: TaskPath, q0: np.ndarray, c_table: np.ndarray,
                 joints: list[int], basis: np.ndarray):
     """Affine model of every jump in b: residual = constant + matrix @ b, per (joint, f)."""
-    run = healthy_runs(model, path, q0, function_table(c_of_t, path))
+    run = healthy_runs(model, path, q0, function_table(c_table, path))
     q = run.q[0]
     steps = np.arange(1, path.n_steps + 1)
     healthy = rate_terms(model, q[steps - 1], path.velocity[steps - 1], healthy_mask(

@@ -59,24 +59,24 @@ def _check_backend(backend: str) -> None:
         raise ValueError("backend 'numba' needs the numba package (pip install numba)")
 
 
-def coefficient_table(c_of_t: np.ndarray) -> np.ndarray:
+def coefficient_table(c_table: np.ndarray) -> np.ndarray:
     """Return c(t_s) tables with the hold column N set to 0, shape (B, N + 1)."""
-    table = np.array(np.atleast_2d(c_of_t), dtype=float)
+    table = np.array(np.atleast_2d(c_table), dtype=float)
     table[:, -1] = 0.0
     return table
 
 
-def free_run(model: ArmModel, path: TaskPath, q0: np.ndarray, c_of_t: np.ndarray, *,
+def free_run(model: ArmModel, path: TaskPath, q0: np.ndarray, c_table: np.ndarray, *,
              backend: str = DEFAULT_BACKEND) -> FreeRun:
     """
-    Run the task lock-free with every row of ``c_of_t`` (eq. 18-19).
+    Run the task lock-free with every row of ``c_table`` (eq. 18-19).
 
     :param q0: start configuration, shape (n,), rad.
-    :param c_of_t: c(t_s), shape (N + 1,) or (B, N + 1), rad^2/(m^3 s).
+    :param c_table: c(t_s), shape (N + 1,) or (B, N + 1), rad^2/(m^3 s).
     :param backend: ``'numba'`` or ``'numpy'``.
     """
     _check_backend(backend)
-    table = coefficient_table(c_of_t)
+    table = coefficient_table(c_table)
     if backend == 'numpy':
         run = healthy_runs(model, path, q0, table)
         return FreeRun(c=table, q=run.q, qd=run.qd, deviation=run.deviation)

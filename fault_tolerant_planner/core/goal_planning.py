@@ -13,7 +13,7 @@ planned on the :func:`reduced_arm.reduced_arm`), :func:`plan_goal`
    method's objective, eq. 30, with eq. 32 built in);
 3. verifies it as precompute does: :func:`verification.check_coefficient` on the exact sweeps
    of every lock step of every candidate (eq. 12 speed and acceleration of the lock-free and
-   of each locked run at every tick, eq. 26, finite commands, the step at c(t)'s ends against
+   of each locked run at every step, eq. 26, finite commands, the step at c(t)'s ends against
    the largest lock jump with c = 0, precompute's segment-point rule), the lock-free run above
    sigma_0, and the gain over c = 0 of precompute (:data:`MIN_GAIN` on the weighted mean
    jump, and for several joints no joint's mean jump may grow). A c(t) that fails is

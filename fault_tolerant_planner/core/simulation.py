@@ -40,13 +40,13 @@ def constant_table(c: np.ndarray | float, path: TaskPath) -> np.ndarray:
     return table
 
 
-def function_table(c_of_t: np.ndarray, path: TaskPath) -> np.ndarray:
+def function_table(c_table: np.ndarray, path: TaskPath) -> np.ndarray:
     """
     Per-step coefficients of one run with c = c(t_s), shape (1, N + 1); column N is 0.
 
-    :param c_of_t: c(t_s) for s = 0..N, shape (N + 1,), rad^2/(m^3 s).
+    :param c_table: c(t_s) for s = 0..N, shape (N + 1,), rad^2/(m^3 s).
     """
-    values = np.asarray(c_of_t, dtype=float)
+    values = np.asarray(c_table, dtype=float)
     if values.shape != (path.n_steps + 1,):
         raise ValueError(f'c(t) table must have shape ({path.n_steps + 1},), got {values.shape}')
     table = values[None].copy()

@@ -60,10 +60,10 @@ class SweepResult:
         return self.average_jump / self.dt
 
 
-def lock_sweep(model: ArmModel, path: TaskPath, q0: np.ndarray, c_of_t: np.ndarray,
+def lock_sweep(model: ArmModel, path: TaskPath, q0: np.ndarray, c_table: np.ndarray,
                locked: tuple[int, ...]) -> SweepResult:
-    """Lock ``locked`` at every step 1..N with c = c_of_t (shape (N + 1,), per step)."""
-    table = function_table(c_of_t, path)
+    """Lock ``locked`` at every step 1..N with c = c_table (shape (N + 1,), per step)."""
+    table = function_table(c_table, path)
     run = healthy_runs(model, path, q0, table)
     steps = np.arange(1, path.n_steps + 1)
     cont = locked_runs(model, path, run.q[0, steps], steps,

@@ -1,7 +1,7 @@
 """
 The checks a c(t) must pass before precompute writes it, and those of any single run.
 
-A c(t) is checked at every control tick and for a lock of each joint it is made for at every
+A c(t) is checked at every step s = 0..N and for a lock of each joint it is made for at every
 step 1..N (:func:`check_coefficient`); one run, lock-free or locked, with :func:`check_run`.
 Checked against eq. (12) (joint speed |qd| <= the velocity limit, command step / dt <= the
 acceleration limit, except the step at the lock itself, which is the objective of eq. 14, as
@@ -100,7 +100,7 @@ def check_coefficient(model: ArmModel, path: TaskPath, q0: np.ndarray, sweeps: d
                       threshold: np.ndarray, *, uncompensated: dict | None = None
                       ) -> CoefficientCheck:
     """
-    Check a c(t) at every control tick, for a lock of each joint at every step 1..N.
+    Check a c(t) at every step 0..N, for a lock of each joint at every step 1..N.
 
     Checked, against eq. (12) and (26): in the lock-free run and in each locked run, every
     commanded joint speed (|qd| <= velocity limit), every step of the commands divided by dt
@@ -170,7 +170,7 @@ def check_run(model: ArmModel, path: TaskPath, qd: np.ndarray, deviation: np.nda
               segment_step_bound: float | None = None, uncompensated=None,
               lock_step: int | None = None, run: str = 'lock-free run') -> CoefficientCheck:
     """
-    Check one run at every control tick: eq. (12), eq. (26), finite commands.
+    Check one run at every step 0..N: eq. (12), eq. (26), finite commands.
 
     :param qd: qd_s for s = 0..N + 1 (qd_{N+1} the hold), shape (N + 2, n), rad/s.
     :param deviation: p_e - x_d, shape (N + 1, 3), m.

@@ -178,7 +178,7 @@ def precompute(scenario: Scenario, *, joint: str | None = None,
     """
     Make c(t) for a lock of ``joint``, check it, and write it to ``out`` if it passes.
 
-    The c(t) is checked at every control tick and for a lock at every step 1..N of each
+    The c(t) is checked at every step 0..N and for a lock at every step 1..N of each
     joint it is made for (:func:`verification.check_coefficient`: joint speed and acceleration
     of the lock-free and of each locked run, eq. 12; the position threshold, eq. 26; the step
     at every segment point) and must beat c = 0 on the objective it reports (the mean jump;
