@@ -46,7 +46,7 @@ class Convention(StrEnum):
 
 
 CONVENTIONS = (Convention.STANDARD, Convention.MODIFIED)   # the DH ones, as in DH YAML files
-URDF = Convention.URDF
+URDF = Convention.URDF   # short name kept for nodes.arm_source
 URDF_SUFFIXES = ('.urdf', '.xacro')
 
 
@@ -102,7 +102,7 @@ class ArmModel:
             raise ConfigError('joints', 'at least one joint is needed')
         if len(set(self.joint_names)) != n:
             raise ConfigError('joints', f'joint names must be unique: {self.joint_names}')
-        if self.convention == URDF:
+        if self.convention == Convention.URDF:
             if not isinstance(self.links, LinkTable) or len(self.links.axes) != n:
                 raise ConfigError('links', f'a urdf model needs a LinkTable of {n} joints')
             if self.theta is None:
@@ -126,7 +126,7 @@ class ArmModel:
                 or np.abs(rotation.T @ rotation - np.eye(3)).max() > 1e-9
                 or np.linalg.det(rotation) < 0):
             raise ConfigError('tip_rotation', 'must be a rotation matrix')
-        if self.convention == URDF:
+        if self.convention == Convention.URDF:
             links, tool, rotation = align_links(self.links, tool, rotation)
             object.__setattr__(self, 'links', links)
             object.__setattr__(self, 'tool', tool)
@@ -210,7 +210,7 @@ class ArmModel:
             'convention': self.convention, 'joint_names': list(self.joint_names),
             'theta': self.theta.round(12).tolist(), 'tool': self.tool.round(12).tolist(),
         }
-        if self.convention == URDF:
+        if self.convention == Convention.URDF:
             payload.update(before=self.links.before.round(12).tolist(),
                            tip_rotation=self.tip_rotation.round(12).tolist())
         else:

@@ -11,7 +11,7 @@ class PlannerError(Exception):
 
 
 class ConfigError(PlannerError, ValueError):
-    """A configuration value (arm model, scenario, c_k(t) file) is missing or invalid."""
+    """A configuration value (arm model, scenario, c(t) file) is missing or invalid."""
 
     def __init__(self, field: str, problem: str, *, source: str | None = None) -> None:
         self.field = field

@@ -12,7 +12,7 @@ lock can be planned on it with every tool made for a healthy arm.
 
 from dataclasses import dataclass
 
-from fault_tolerant_planner.core.arm_model import ArmModel, URDF
+from fault_tolerant_planner.core.arm_model import ArmModel, Convention
 from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.link_table import LinkTable, rotation_about
 import numpy as np
@@ -97,7 +97,7 @@ def reduced_arm(model: ArmModel, q: np.ndarray, locked: set[int] | tuple[int, ..
     keep = list(healthy)
     names = [model.joint_names[k] for k in locked]
     arm = ArmModel(
-        name=f'{model.name} ({", ".join(names)} locked)', convention=URDF,
+        name=f'{model.name} ({", ".join(names)} locked)', convention=Convention.URDF,
         joint_names=tuple(model.joint_names[i] for i in keep),
         theta=model.theta[keep], tool=model.tool, tip_rotation=model.tip_rotation,
         velocity_limit=model.velocity_limit[keep],

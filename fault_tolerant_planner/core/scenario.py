@@ -94,7 +94,7 @@ class Scenario:
                                   blend=self.blend_time, dt=self.control_interval)
 
     def path_fingerprint(self) -> str:
-        """Short digest of the arm, start, target and timing, to tie c_k(t) files to them."""
+        """Short digest of the arm, start, target and timing, to tie c(t) files to them."""
         payload = {
             'arm': self.arm.fingerprint(),
             'start': np.round(self.start_configuration, 9).tolist(),

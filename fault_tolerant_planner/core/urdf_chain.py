@@ -22,7 +22,7 @@ or joint at fault.
 from contextlib import contextmanager
 from pathlib import Path
 
-from fault_tolerant_planner.core.arm_model import ArmModel, URDF
+from fault_tolerant_planner.core.arm_model import ArmModel, Convention
 from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.link_table import LinkTable
 import numpy as np
@@ -229,7 +229,7 @@ def arm_from_urdf_robot(robot, *, base_link: str | None = None, tip_link: str | 
     after[-1] = fixed
     lower, upper, velocity = (np.array(v) for v in zip(*limits))
     try:
-        return ArmModel(name=robot.name or Path(source).stem, convention=URDF,
+        return ArmModel(name=robot.name or Path(source).stem, convention=Convention.URDF,
                         joint_names=tuple(names),
                         links=LinkTable(before=np.array(before), axes=np.array(axes),
                                         after=after),
