@@ -10,3 +10,12 @@ EXIT_CONFIG = 2
 
 EXIT_RECORDING_FAILED = os.EX_IOERR
 """74: the recorder stopped recording after a write failure (full disk, I/O error)."""
+
+EXIT_INFEASIBLE = 3
+"""precompute: no c(t) passes the checks, or the scenario's c = 0 path already fails them."""
+
+EXIT_NO_GAIN = 4
+"""precompute: the c(t) passes the checks but does not beat c = 0 (nothing written)."""
+
+EXIT_NOT_CONVERGED = 5
+"""precompute: the direct method did not converge (nothing written)."""

@@ -16,8 +16,8 @@ from fault_tolerant_planner.core.kinematics import position_jacobian
 from fault_tolerant_planner.core.scenario import load_scenario, scenario_from_dict
 from fault_tolerant_planner.core.sweep import lock_sweep
 from fault_tolerant_planner.core.trajectory import check_limits, simulate
-from fault_tolerant_planner.tools.cli import (
-    EXIT_INFEASIBLE, EXIT_NO_GAIN, main)
+from fault_tolerant_planner.exit_codes import EXIT_INFEASIBLE, EXIT_NO_GAIN
+from fault_tolerant_planner.tools.cli import main
 from fault_tolerant_planner.tools.pipeline import precompute, Status
 import numpy as np
 import pytest

@@ -20,15 +20,12 @@ import sys
 
 from fault_tolerant_planner.core.errors import InfeasibleScenarioError, PlannerError
 from fault_tolerant_planner.core.methods import FILE_METHODS, Method, Objective
+from fault_tolerant_planner.exit_codes import (
+    EXIT_CONFIG, EXIT_INFEASIBLE, EXIT_NO_GAIN, EXIT_NOT_CONVERGED)
 from fault_tolerant_planner.paths import config_file
 
 # numpy, scipy and the core are imported in the commands that need them, so that
 # ``ftplanner --help`` and the parser stay light (core.methods imports only enum).
-
-EXIT_USAGE = 2            # bad arguments, unreadable or malformed files
-EXIT_INFEASIBLE = 3       # no c(t) passes the checks, or the scenario's c = 0 path fails them
-EXIT_NO_GAIN = 4          # the c(t) passes the checks but does not beat c = 0
-EXIT_NOT_CONVERGED = 5    # the direct method did not converge
 
 
 class _Parser(argparse.ArgumentParser):
@@ -37,7 +34,7 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:
         """Print a one-line error and exit with code 2."""
         sys.stderr.write(f'{self.prog}: error: {message}\n')
-        raise SystemExit(EXIT_USAGE)
+        raise SystemExit(EXIT_CONFIG)
 
 
 def _progress_bar(stage: str, fraction: float) -> None:
@@ -291,7 +288,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_INFEASIBLE
     except (PlannerError, OSError, ValueError, RuntimeError) as exc:
         print(f'ftplanner {args.command}: error: {exc}', file=sys.stderr)
-        return EXIT_USAGE
+        return EXIT_CONFIG
 
 
 if __name__ == '__main__':
