@@ -60,6 +60,14 @@ FORWARD_COMMANDS = Topic('forward_velocity_controller/commands', 'std_msgs/msg/F
 ``command_interface: forward_velocity``): qd (rad/s) in the order of ``command_joints``. The
 default name; parameter ``command_topic`` moves it."""
 
+GOAL = Topic('planner/goal', 'geometry_msgs/msg/PointStamped')
+"""Anyone (RViz "Publish Point", Foxglove, a script) -> planner: a target tip position in the
+planner's ``frame_id`` (the arm's base frame), m."""
+
+GOAL_PATH = Topic('planner/path', 'nav_msgs/msg/Path')
+"""Anyone -> planner: waypoints visited in order along straight segments, in ``frame_id``, m;
+the orientations are ignored."""
+
 START_SERVICE = 'planner/start'
 """``std_srvs/srv/Trigger``: start the task (with ``autostart`` false)."""
 
@@ -68,5 +76,6 @@ PLANNER_TOPICS = (JOINT_COMMANDS, DESIRED_POSITION, ACTUAL_POSITION, COEFFICIENT
 """What the planner publishes."""
 
 PACKAGE_TOPICS = (JOINT_COMMANDS, JOINT_STATES, JOINT_LOCK, LOCKED_JOINTS, DESIRED_POSITION,
-                  ACTUAL_POSITION, COEFFICIENT, VELOCITY_JUMP, TASK_TIME, STATUS, DIAGNOSTICS)
+                  ACTUAL_POSITION, COEFFICIENT, VELOCITY_JUMP, TASK_TIME, STATUS, DIAGNOSTICS,
+                  GOAL, GOAL_PATH)
 """Every topic of the package: the recorder subscribes to these from its start."""

@@ -12,7 +12,8 @@ depth 10 (what a ros2_control controller subscribes with, the system default).""
 EVENT = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                    reliability=ReliabilityPolicy.RELIABLE,
                    durability=DurabilityPolicy.VOLATILE)
-"""fault/joint_lock: reliable and volatile, as ``ros2 topic pub`` offers by default."""
+"""fault/joint_lock, planner/goal, planner/path: reliable and volatile, as ``ros2 topic pub``
+offers by default (and RViz's "Publish Point")."""
 
 LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                      reliability=ReliabilityPolicy.RELIABLE,
@@ -36,5 +37,6 @@ PROFILES = {
     topics.DESIRED_POSITION: REPORT, topics.ACTUAL_POSITION: REPORT,
     topics.COEFFICIENT: REPORT, topics.TASK_TIME: REPORT, topics.DIAGNOSTICS: REPORT,
     topics.ROBOT_DESCRIPTION: LATCHED, topics.FORWARD_COMMANDS: STREAM,
+    topics.GOAL: EVENT, topics.GOAL_PATH: EVENT,
 }
 """The profile each package topic is published with (the recorder subscribes with it)."""
