@@ -1,4 +1,5 @@
-"""Bring up the simulated arm, fault monitor, planner and recorder (``ros2 launch``).
+"""
+Bring up the simulated arm, fault monitor, planner and recorder (``ros2 launch``).
 
     ros2 launch fault_tolerant_planner bringup.launch.py [namespace:=arm1] [output:=DIR]
     ros2 service call /planner/start std_srvs/srv/Trigger

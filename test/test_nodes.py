@@ -4,23 +4,21 @@ import subprocess
 import sys
 import time
 
+from conftest import CONFIG, ros_child_env, unique_domain_id
 from diagnostic_msgs.msg import DiagnosticStatus
-import numpy as np
-import pytest
-from sensor_msgs.msg import JointState
-from std_msgs.msg import String
-from std_srvs.srv import Trigger
-import yaml
-
 from fault_tolerant_planner import topics
 from fault_tolerant_planner.core.kinematics import position_jacobian
 from fault_tolerant_planner.nodes.fault_monitor_node import FaultMonitorNode
 from fault_tolerant_planner.nodes.planner_node import PlannerNode
 from fault_tolerant_planner.nodes.qos import EVENT, LATCHED, PROFILES, STREAM
 from fault_tolerant_planner.nodes.sim_arm_node import SimArmNode
-
-from conftest import CONFIG, ros_child_env, unique_domain_id
 from graph_support import joint_state_msg, NAMES, overrides
+import numpy as np
+import pytest
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+import yaml
 
 
 def test_sim_arm_integrates_commands_and_freezes_a_locked_joint(graph, scenario_43):
@@ -97,8 +95,8 @@ def test_planner_tracks_and_switches_to_the_reduced_jacobian(graph, scenario_43)
     q = scenario_43.start_configuration
     order = [3, 1, 0, 2, 6, 5, 4]
     # A fixed configuration keeps arriving (names in another order than the arm's).
-    graph.probe.create_timer(0.02, lambda: states.publish(joint_state_msg([NAMES[k] for k in order],
-                                                                  q[order])))
+    shuffled = [NAMES[k] for k in order]
+    graph.probe.create_timer(0.02, lambda: states.publish(joint_state_msg(shuffled, q[order])))
     graph.spin_until(lambda: len(commands) >= 50, timeout_s=10, what='50 commands')
     path = scenario_43.path()
     jacobian = position_jacobian(scenario_43.arm, q)

@@ -4,11 +4,10 @@ import math
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from fault_tolerant_planner.core.errors import PlannerError
 from geometry_msgs.msg import PointStamped
 import numpy as np
 from sensor_msgs.msg import JointState, TimeReference
-
-from fault_tolerant_planner.core.errors import PlannerError
 
 
 class MessageError(PlannerError, ValueError):
@@ -17,7 +16,8 @@ class MessageError(PlannerError, ValueError):
 
 def joint_positions(msg: JointState, joint_names: tuple[str, ...], *,
                     need_velocity: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
-    """Positions (rad) and, if present, velocities (rad/s) of ``joint_names`` from ``msg``.
+    """
+    Positions (rad) and, if present, velocities (rad/s) of ``joint_names`` from ``msg``.
 
     :return: arrays of shape (n,) in the order of ``joint_names``; velocities None if absent.
     :raises MessageError: missing, unknown or duplicate names, wrong lengths, non-finite values.
@@ -49,7 +49,7 @@ def joint_positions(msg: JointState, joint_names: tuple[str, ...], *,
 
 def joint_state(joint_names: tuple[str, ...], position: np.ndarray, velocity: np.ndarray,
                 stamp: Time) -> JointState:
-    """A JointState with the given positions (rad) and velocities (rad/s)."""
+    """Build a JointState with the given positions (rad) and velocities (rad/s)."""
     msg = JointState()
     msg.header.stamp = stamp
     msg.name = list(joint_names)
@@ -59,7 +59,7 @@ def joint_state(joint_names: tuple[str, ...], position: np.ndarray, velocity: np
 
 
 def point_stamped(point: np.ndarray, stamp: Time, frame_id: str) -> PointStamped:
-    """A PointStamped of a position in m."""
+    """Build a PointStamped of a position in m."""
     msg = PointStamped()
     msg.header.stamp, msg.header.frame_id = stamp, frame_id
     msg.point.x, msg.point.y, msg.point.z = (float(v) for v in point)
@@ -67,7 +67,7 @@ def point_stamped(point: np.ndarray, stamp: Time, frame_id: str) -> PointStamped
 
 
 def task_time(stamp: Time, time_s: float, mode: str) -> TimeReference:
-    """The task time of a tick (s from the task's start), stamped like the tick's command."""
+    """Build the task time of a tick (s from the start), stamped like the tick's command."""
     msg = TimeReference()
     msg.header.stamp = stamp
     nanoseconds = round(max(time_s, 0.0) * 1e9)
@@ -78,7 +78,7 @@ def task_time(stamp: Time, time_s: float, mode: str) -> TimeReference:
 
 def status(name: str, hardware_id: str, level: bytes, message: str,
            values: dict) -> DiagnosticStatus:
-    """A DiagnosticStatus; values are turned to text (floats exactly, arrays as lists)."""
+    """Build a DiagnosticStatus; values become text (floats exactly, arrays as lists)."""
     msg = DiagnosticStatus(level=level, name=name, message=message, hardware_id=hardware_id)
     msg.values = [KeyValue(key=str(k), value=_text(v)) for k, v in values.items()]
     return msg
@@ -86,7 +86,7 @@ def status(name: str, hardware_id: str, level: bytes, message: str,
 
 def diagnostics(stamp: Time, name: str, hardware_id: str, level: bytes, message: str,
                 values: dict) -> DiagnosticArray:
-    """A one-status DiagnosticArray; level is DiagnosticStatus.OK/WARN/ERROR/STALE."""
+    """Build a one-status DiagnosticArray; level is DiagnosticStatus.OK/WARN/ERROR/STALE."""
     status_msg = status(name, hardware_id, level, message, values)
     array = DiagnosticArray()
     array.header.stamp = stamp

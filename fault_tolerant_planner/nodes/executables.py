@@ -1,4 +1,5 @@
-"""Entry points of the node executables (``ros2 run fault_tolerant_planner planner_node``).
+"""
+Entry points of the node executables (``ros2 run fault_tolerant_planner planner_node``).
 
 Each blocks SIGINT and SIGTERM before anything heavy is imported; :func:`~fault_tolerant_
 planner.nodes.node_support.run_node` delivers them again once the node can handle them, so a

@@ -1,4 +1,5 @@
-"""Node ``recorder``: record every topic of the ROS graph to a rosbag2 MCAP bag folder.
+"""
+Node ``recorder``: record every topic of the ROS graph to a rosbag2 MCAP bag folder.
 
 The package's own topics (:data:`fault_tolerant_planner.topics.PACKAGE_TOPICS`, types and QoS
 known) are subscribed from the start, under the node's namespace, as ``ros2 bag record
@@ -39,12 +40,21 @@ subscriptions and sets ``failure``. ``main`` then finishes cleanly with exit cod
 from collections.abc import Sequence
 import datetime
 import functools
-import os
 import sys
 import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from fault_tolerant_planner import topics
+from fault_tolerant_planner.core.errors import ConfigError
+from fault_tolerant_planner.exit_codes import EXIT_OK, EXIT_RECORDING_FAILED
+from fault_tolerant_planner.nodes.node_support import PackageNode, run_node
+from fault_tolerant_planner.nodes.qos import PROFILES
+from fault_tolerant_planner.nodes.queue_polling import PolledGroup, polling_supported, take_queued
+from fault_tolerant_planner.recording.bag_writer import BagWriter, RecordingError
+from fault_tolerant_planner.recording.message_definitions import ENCODING_UNKNOWN
+from fault_tolerant_planner.recording.message_types import import_message_type
+from fault_tolerant_planner.recording.rosbag2_yaml import INT64_MAX, OfferedQos
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.context import Context
 from rclpy.duration import Duration
@@ -53,18 +63,6 @@ from rclpy.exceptions import (
 from rclpy.parameter import Parameter
 from rclpy.qos import (
     DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy)
-
-from fault_tolerant_planner import topics
-from fault_tolerant_planner.core.errors import ConfigError
-from fault_tolerant_planner.exit_codes import EXIT_OK, EXIT_RECORDING_FAILED
-from fault_tolerant_planner.nodes.node_support import PackageNode, run_node
-from fault_tolerant_planner.nodes.qos import PROFILES
-from fault_tolerant_planner.nodes.queue_polling import (
-    PolledGroup, polling_supported, take_queued)
-from fault_tolerant_planner.recording.bag_writer import BagWriter, RecordingError
-from fault_tolerant_planner.recording.message_definitions import ENCODING_UNKNOWN
-from fault_tolerant_planner.recording.message_types import import_message_type
-from fault_tolerant_planner.recording.rosbag2_yaml import INT64_MAX, OfferedQos
 
 NODE_NAME = 'recorder'
 DEFAULT_SKIPPED_TOPICS = frozenset({'/rosout', '/parameter_events'})
@@ -108,7 +106,8 @@ def offered_qos_from_profile(profile: QoSProfile) -> OfferedQos:
 
 
 def adapted_qos(offered: Sequence[QoSProfile]) -> QoSProfile:
-    """Return a subscription QoS compatible with every offer, as rosbag2 adapts it.
+    """
+    Return a subscription QoS compatible with every offer, as rosbag2 adapts it.
 
     Reliable if every publisher offers reliable, else best effort; transient_local if every
     publisher offers it, else volatile.
@@ -129,7 +128,8 @@ def is_hidden_topic(topic: str) -> bool:
 
 
 class RecorderNode(PackageNode):
-    """Record the topics of the graph into a rosbag2 MCAP bag folder.
+    """
+    Record the topics of the graph into a rosbag2 MCAP bag folder.
 
     Parameters (read at start): ``output``, ``topics``, ``discovery_period_s``,
     ``chunk_flush_period_s``. Call ``stop()`` (or ``destroy_node()``) to finish the bag.
@@ -143,7 +143,8 @@ class RecorderNode(PackageNode):
         parameter_overrides: list[Parameter] | None = None,
         **node_options: Any,
     ) -> None:
-        """Declare the parameters, create the bag, subscribe and start discovery.
+        """
+        Declare the parameters, create the bag, subscribe and start discovery.
 
         :param context: the rclpy context; the default context if None.
         :param parameter_overrides: values of the parameters, e.g. ``Parameter('output', ...)``.
@@ -180,17 +181,17 @@ class RecorderNode(PackageNode):
 
     @property
     def bag_path(self) -> str:
-        """The absolute path of the bag folder."""
+        """Return the absolute path of the bag folder."""
         return self._writer.bag_path
 
     @property
     def recorded_topics(self) -> list[str]:
-        """The topics subscribed so far."""
+        """Return the topics subscribed so far."""
         return sorted(self._subscribed)
 
     @property
     def failure(self) -> RecordingError | None:
-        """The write error that stopped the recording, or None."""
+        """Return the write error that stopped the recording, or None."""
         return self._failure
 
     def _read_parameters(self) -> tuple[str, list[str], float, float, bool]:
@@ -437,7 +438,8 @@ def _stamp(info: object, key: str) -> int | None:
 
 
 def main(args: list[str] | None = None) -> int:
-    """Run the recorder until SIGINT or SIGTERM (exit code 0).
+    """
+    Run the recorder until SIGINT or SIGTERM (exit code 0).
 
     Exit code 2 on a bad parameter or an unusable ``output``, 74 after a write failure.
     """
