@@ -222,6 +222,22 @@ class TaskSequencer:
             self._plan_now(q)
         return True
 
+    def reject(self, reason: str) -> bool:
+        """
+        Note a goal refused before planning (a bad message); True if the state changed.
+
+        At rest the state becomes ``rejected``; a motion or a plan in progress goes on.
+        """
+        if self.state in (TaskState.MOVING, TaskState.PLANNING, TaskState.STOPPING):
+            return False
+        self._set(TaskState.REJECTED, reason)
+        return True
+
+    @property
+    def active(self) -> bool:
+        """Return True while a task moves, stops or is planned."""
+        return self.state in (TaskState.MOVING, TaskState.PLANNING, TaskState.STOPPING)
+
     def _plan_now(self, q: np.ndarray) -> None:
         self._job += 1
         self._job_locked = self.locked

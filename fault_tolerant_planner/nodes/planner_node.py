@@ -16,23 +16,38 @@ with one line and the planner keeps waiting. Once the task is started (``planner
 ``autostart``), a different description is rejected: a task keeps the arm it started with.
 The commands go to ``joint_commands``, to a ros2_control ``JointGroupVelocityController``, or
 both (:mod:`~fault_tolerant_planner.nodes.command_interface`).
+
+Tasks at run time (:mod:`~fault_tolerant_planner.core.task_sequence`): a goal on
+``planner/goal`` (a tip position) or ``planner/path`` (waypoints, orientations ignored), in
+``frame_id``, is planned from the measured configuration in a worker thread
+(:func:`~fault_tolerant_planner.core.goal_planning.plan_goal`: the path timed by
+``max_tip_speed``/``max_tip_accel``, c(t) for a lock of ``lock_candidates``, verified), while
+the control timer keeps its rate: it holds the arm still while a goal is planned. A goal during
+a task first brings the motion to rest within the joint acceleration limits. With joints
+locked, goals are planned on the reduced arm; with fewer than 3 healthy joints they are
+refused. The scenario's task stays the first task (``planner/start``, ``autostart``).
 """
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from fault_tolerant_planner import topics
+from fault_tolerant_planner.core import rate_kernel
 from fault_tolerant_planner.core.coefficient_file import load_coefficient_file
 from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.online_planner import DEFAULT_GAIN, Mode, OnlinePlanner
 from fault_tolerant_planner.core.scenario import load_scenario, Scenario
+from fault_tolerant_planner.core.task_sequence import TaskSequencer, TaskState
 from fault_tolerant_planner.nodes import arm_source
 from fault_tolerant_planner.nodes.command_interface import (
     declare_command_parameters, forward_message)
 from fault_tolerant_planner.nodes.conversions import (
     diagnostics, joint_positions, joint_state, MessageError, point_stamped, status, task_time)
+from fault_tolerant_planner.nodes.goal_input import (
+    declare_goal_parameters, goal_of_path, goal_of_point, goal_planner, GoalError)
 from fault_tolerant_planner.nodes.node_support import PackageNode, run_node
 from fault_tolerant_planner.nodes.qos import PROFILES
 from fault_tolerant_planner.paths import config_file
 from geometry_msgs.msg import PointStamped
+from nav_msgs.msg import Path
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import JointState, TimeReference
@@ -44,8 +59,8 @@ LEVELS = {Mode.INFEASIBLE: DiagnosticStatus.ERROR, Mode.STALE: DiagnosticStatus.
           Mode.DAMPED: DiagnosticStatus.WARN}
 """Diagnostic level of a mode (others are OK)."""
 
-IDLE, MOVING, DONE = 'idle', 'moving', 'done'
-"""States of the task on ``planner/status``."""
+IDLE, MOVING, DONE = TaskState.IDLE, TaskState.MOVING, TaskState.DONE
+"""States of the task on ``planner/status`` (all of them: :class:`TaskState`)."""
 
 RUNTIME_PARAMETERS = ('feedback_gain', 'state_timeout_s')
 """Parameters that ``ros2 param set`` may change while the node runs (validated)."""
@@ -97,6 +112,10 @@ class PlannerNode(PackageNode):
                                  check_task=self.arm_choice.source == arm_source.FILE)
         self.file_arm = scenario.arm
         self.task_name = scenario.name
+        self.goal_settings = declare_goal_parameters(self, scenario.lock_joint)
+        self.threshold = scenario.position_threshold
+        self.sequencer: TaskSequencer | None = None
+        self.goal_rejection = ''
         if abs(self.rate_hz * scenario.control_interval - 1.0) > 1e-9:
             self.get_logger().warning(
                 f"rate_hz {self.rate_hz} differs from the scenario's control interval "
@@ -115,7 +134,8 @@ class PlannerNode(PackageNode):
         self.q = None
         self.q_stamp = None
         self.q_received_ns = None
-        self.rejected = {'joint_states': 0, 'locked_joints': 0, 'robot_descriptions': 0}
+        self.rejected = {'joint_states': 0, 'locked_joints': 0, 'robot_descriptions': 0,
+                         'goals': 0}
         self.state = IDLE
         self.state_reason = ('waiting for the first joint state' if self.planner is not None
                              else arm_source.WAITING)
@@ -151,7 +171,13 @@ class PlannerNode(PackageNode):
         if self.arm_choice.source == arm_source.TOPIC:
             self.create_subscription(String, topics.ROBOT_DESCRIPTION.name,
                                      self.on_description, PROFILES[topics.ROBOT_DESCRIPTION])
+        self.create_subscription(PointStamped, topics.GOAL.name, self.on_goal,
+                                 PROFILES[topics.GOAL])
+        self.create_subscription(Path, topics.GOAL_PATH.name, self.on_path,
+                                 PROFILES[topics.GOAL_PATH])
         self.create_service(Trigger, topics.START_SERVICE, self.on_start)
+        if rate_kernel.HAVE_NUMBA:
+            self.get_logger().debug(f'kernels ready in {rate_kernel.warm_up():.3f} s')
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.create_timer(1.0 / self.rate_hz, self.on_tick)
         self.create_timer(1.0, self.on_diagnostics)
@@ -202,6 +228,8 @@ class PlannerNode(PackageNode):
                        if c_constant == 0.0 else
                        f'no c_k(t) file (parameter coefficient_file): constant c = {c_constant}')
         order = self.commands.order(scenario.arm.joint_names)
+        plan = goal_planner(scenario.arm, self.goal_settings, dt=1.0 / self.rate_hz,
+                            threshold=self.threshold)
         try:
             planner = OnlinePlanner(scenario.arm, scenario.path(), coefficient,
                                     period_s=1.0 / self.rate_hz,
@@ -209,10 +237,75 @@ class PlannerNode(PackageNode):
         except ValueError as exc:
             raise ConfigError('parameter feedback_gain', str(exc)) from None
         self.planner, self.command_order = planner, order
+        if self.sequencer is not None:
+            self.sequencer.close()
+        self.sequencer = TaskSequencer(scenario.arm, period_s=1.0 / self.rate_hz, plan=plan,
+                                       make_planner=self._task_planner)
         self.c_source, self.compensation_warning = c_source, warning
         self.joint_names = scenario.arm.joint_names
         self.arm_values = arm_source.arm_values(scenario.arm, self.arm_choice.label())
         self.q = None
+
+    def _task_planner(self, path, c_of_t) -> OnlinePlanner:
+        """Return the tick planner of a goal's plan (the full arm; locked set set later)."""
+        return OnlinePlanner(self.sequencer.model, path, c_of_t, period_s=1.0 / self.rate_hz,
+                             feedback_gain=self.feedback_gain)
+
+    def on_goal(self, msg: PointStamped) -> None:
+        """Take a goal from ``planner/goal``."""
+        self._take_goal(lambda: goal_of_point(msg, self.frame_id))
+
+    def on_path(self, msg: Path) -> None:
+        """Take waypoints from ``planner/path`` (the orientations are ignored)."""
+        self._take_goal(lambda: goal_of_path(msg, self.frame_id))
+
+    def _take_goal(self, convert) -> None:
+        """Plan a goal, or reject it with one line (the status says why)."""
+        if self.sequencer is None:
+            self._reject_goal(f'goal rejected: {arm_source.WAITING}')
+            return
+        try:
+            goal = convert()
+        except GoalError as exc:
+            self._reject_goal(str(exc))
+            return
+        previous = self.sequencer.state
+        self.goal_rejection = ''
+        if goal.kind == 'path':
+            self.get_logger().info(f'{topics.GOAL_PATH.name}: {len(goal.points)} waypoints; '
+                                   'the orientations of the poses are ignored')
+        if self.sequencer.submit(goal, self.q):
+            self.get_logger().info(f'goal {goal.label()} accepted ({previous} -> '
+                                   f'{self.sequencer.state}): {self.sequencer.reason}')
+        else:
+            self.rejected['goals'] += 1
+            self.get_logger().error(self.sequencer.reason)
+        self._sync_state(force=True)
+
+    def _reject_goal(self, reason: str) -> None:
+        self.rejected['goals'] += 1
+        self.goal_rejection = reason
+        self.get_logger().error(reason)
+        if self.sequencer is not None:
+            self.sequencer.reject(reason)
+            self._sync_state(force=True)
+        else:
+            self.publish_status()
+
+    def _sync_state(self, force: bool = False) -> None:
+        """Take the sequencer's state; publish the status when it changed (or ``force``)."""
+        sequencer = self.sequencer
+        if force or sequencer.state != self.state:
+            if sequencer.state != self.state:
+                self.get_logger().info(f'task {sequencer.state}: {sequencer.reason}')
+            self.state, self.state_reason = sequencer.state, sequencer.reason
+            self.publish_status()
+
+    def destroy_node(self) -> None:
+        """Stop the planning thread, then destroy the node."""
+        if self.sequencer is not None:
+            self.sequencer.close()
+        super().destroy_node()
 
     def on_description(self, msg: String) -> None:
         """Take the arm of a ``robot_description``; refuse a change once the task started."""
@@ -251,6 +344,8 @@ class PlannerNode(PackageNode):
                 self.feedback_gain = float(parameter.value)
                 if self.planner is not None:
                     self.planner.feedback_gain = self.feedback_gain
+                if self.sequencer is not None and self.sequencer.planner is not None:
+                    self.sequencer.planner.feedback_gain = self.feedback_gain
             elif parameter.name == 'state_timeout_s':
                 self.state_timeout_s = float(parameter.value)
             if parameter.name in RUNTIME_PARAMETERS:
@@ -267,6 +362,10 @@ class PlannerNode(PackageNode):
             response.success, response.message = False, 'the task is already running'
         elif self.state == DONE:
             response.success, response.message = False, 'the task is done; restart the node'
+        elif self.state != IDLE:
+            response.success = False
+            response.message = (f'a goal is {self.state}: {topics.START_SERVICE} starts the '
+                                "scenario's task only as the first task")
         elif matched < self.wait_for_subscribers:
             response.success = False
             response.message = (f'waiting for {self.wait_for_subscribers} subscribers of '
@@ -322,19 +421,16 @@ class PlannerNode(PackageNode):
             self.get_logger().error(f'locked set {list(msg.name)} ignored: unknown or '
                                     'duplicate joints', throttle_duration_sec=1.0)
             return
-        at_rest = self.planner.at_rest
-        if self.planner.set_locked({self.joint_names.index(n) for n in msg.name}):
+        current = self.sequencer.planner
+        at_rest = current is None or current.at_rest or self.sequencer.state != MOVING
+        if self.sequencer.set_locked(tuple(self.joint_names.index(n) for n in msg.name),
+                                     self.q):
             if at_rest:
                 self.get_logger().warning(f'locked joints {list(msg.name)} while the arm is '
                                           f'at rest ({self.state}): no switch')
             else:
                 self.get_logger().warning(f'locked joints {list(msg.name)}: reduced '
                                           f'Jacobian from tick {self.tick}')
-
-    def _set_state(self, state: str, reason: str) -> None:
-        if state != self.state:
-            self.state, self.state_reason = state, reason
-            self.get_logger().info(f'task {state}: {reason}')
             self.publish_status()
 
     def on_tick(self) -> None:
@@ -343,22 +439,24 @@ class PlannerNode(PackageNode):
             return
         now = self.get_clock().now()
         age_s = (now.nanoseconds - self.q_received_ns) * 1e-9
-        if self.state == IDLE:
+        sequencer = self.sequencer
+        if sequencer.state == IDLE:
             if not (self.start_requested and self._matched() >= self.wait_for_subscribers):
                 return
-            self._set_state(MOVING, f'{self.task_name} started')
+            sequencer.start(self.planner, self.task_name)
+            self._sync_state()
         if age_s > self.state_timeout_s:
             # Stale: hold still, task time pauses; it resumes with the next valid state.
-            command = self.planner.hold(self.tick, self.q, f'no valid joint state for '
-                                        f'{age_s:.2f} s (timeout {self.state_timeout_s} s)')
+            command = sequencer.hold(self.q, f'no valid joint state for {age_s:.2f} s '
+                                     f'(timeout {self.state_timeout_s} s)')
             if self.state == MOVING:
                 self.get_logger().warning(command.reason, throttle_duration_sec=1.0)
         else:
-            command = self.planner.step(self.tick, self.q,
-                                        measurement_age_s=self._measurement_age_s(now))
-            self.tick += 1
-            if command.mode == Mode.FINISHED:
-                self._set_state(DONE, f'{self.task_name} ended at t = {command.time:.3f} s')
+            command = sequencer.step(self.q, measurement_age_s=self._measurement_age_s(now))
+        self.tick = sequencer.tick
+        self._sync_state()
+        if command is None:
+            return
         if command.mode != self.last_mode:
             detail = f': {command.reason}' if command.reason else ''
             self.get_logger().info(f'mode {command.mode}{detail}')
@@ -388,7 +486,10 @@ class PlannerNode(PackageNode):
         self.last = command
 
     def _status_values(self) -> dict:
-        values = {'state': self.state, 'task': self.task_name, 'reason': self.state_reason}
+        task = self.sequencer.task_name if self.sequencer is not None else ''
+        values = {'state': self.state, 'task': task or self.task_name,
+                  'reason': self.state_reason}
+        values.update(self._goal_values())
         if self.planner is None:
             values.update({'arm_source': self.arm_choice.label(), 'arm': arm_source.WAITING})
             return values
@@ -402,9 +503,35 @@ class PlannerNode(PackageNode):
                            'locked_joints': [self.joint_names[k] for k in self.last.locked]})
         return values
 
+    def _goal_values(self) -> dict:
+        """Return the goal, its plan (c(t) method, expected reduction, latency), rejections."""
+        values = {'lock_candidates': ','.join(self.goal_settings.lock_candidates)}
+        if self.goal_rejection:
+            values['goal_rejected'] = self.goal_rejection
+        sequencer = self.sequencer
+        if sequencer is None or sequencer.goal is None:
+            return values
+        values['goal'] = sequencer.goal.label()
+        plan = sequencer.plan
+        if plan is not None:
+            names = sequencer.model.joint_names
+            values.update({'method': str(plan.method),
+                           'expected_reduction': plan.expected_reduction,
+                           'planning_time_s': plan.planning_time,
+                           'plan_reason': plan.reason,
+                           'covered_locks': [names[k] for k in plan.candidates],
+                           'planned_locked': [names[k] for k in plan.locked]})
+            if plan.path is not None:
+                values['goal_duration_s'] = plan.path.duration
+        if sequencer.latency_s is not None:
+            values['goal_latency_s'] = sequencer.latency_s
+        return values
+
     def publish_status(self) -> None:
         """Publish the task's state on ``planner/status`` (latched)."""
         level = DiagnosticStatus.WARN if self.compensation_warning else DiagnosticStatus.OK
+        if self.state in (TaskState.REJECTED, TaskState.STOPPED):
+            level = DiagnosticStatus.WARN
         self.status_pub.publish(status(NODE_NAME, self.task_name, level,
                                        f'{self.state}: {self.state_reason}',
                                        self._status_values()))
@@ -421,7 +548,11 @@ class PlannerNode(PackageNode):
             message = self.last.mode + (f': {self.last.reason}' if self.last.reason else '')
             if self.last.scale < 1.0:
                 level = max(level, DiagnosticStatus.WARN)
-        values.update({'rejected_joint_states': self.rejected['joint_states'],
+        if self.state in (TaskState.REJECTED, TaskState.STOPPED):
+            level = max(level, DiagnosticStatus.WARN)
+            message = f'{self.state}: {self.state_reason}'
+        values.update({'rejected_goals': self.rejected['goals'],
+                       'rejected_joint_states': self.rejected['joint_states'],
                        'rejected_locked_sets': self.rejected['locked_joints'],
                        'rejected_robot_descriptions': self.rejected['robot_descriptions']})
         if any(self.rejected.values()) or self.compensation_warning:

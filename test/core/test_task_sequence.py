@@ -202,3 +202,13 @@ def test_fewer_than_three_healthy_joints_stop_the_task_and_refuse_goals(scenario
     assert not sequencer.submit(GoalRequest(GOAL), q)
     assert sequencer.state == TaskState.REJECTED and '2 healthy joints' in sequencer.reason
     assert worker.jobs == []
+
+
+def test_a_bad_goal_message_rejects_only_at_rest(scenario_43, warm):
+    sequencer, _ = sequencer_of(scenario_43)
+    arm, dt = scenario_43.arm, scenario_43.control_interval
+    assert sequencer.reject('goal rejected: frame') and sequencer.state == TaskState.REJECTED
+    sequencer.start(OnlinePlanner(arm, scenario_43.path(), lambda t: 0.0, period_s=dt),
+                    scenario_43.name)
+    assert not sequencer.reject('goal rejected: frame') and sequencer.active
+    assert sequencer.state == TaskState.MOVING
