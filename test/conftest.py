@@ -7,7 +7,9 @@ from fault_tolerant_planner.core.scenario import load_scenario
 import numpy as np
 import pytest
 
-CONFIG = Path(__file__).resolve().parent.parent / 'config'
+REPO = Path(__file__).resolve().parent.parent
+"""The repository's root folder."""
+CONFIG = REPO / 'config'
 
 
 @pytest.fixture(scope='session')

@@ -1,10 +1,10 @@
-# Scenario 4.3 with the start configuration perturbed by 3 degrees on joints 1-6.
-name: perturbed_start
-arm: ../../config/ssrms_arm.yaml
+# Start perturbed, target (10, -0.5, 2.5), T = 14 s: c = 0 already over the speed limit.
+name: perturbed_far_target
+arm: ../../../config/ssrms_arm.yaml
 start_configuration_deg: [-58.5146, -179.322, 148.8516, -63.7288, 132.9836, 166.1376,
   0]
-target_position: [9.6, 0.0, 3.0]
-duration: 12.0
+target_position: [10.0, -0.5, 2.5]
+duration: 14.0
 blend_time: 2.0
 control_interval: 0.05
 lock: {joint: joint_2, time: 6.0}

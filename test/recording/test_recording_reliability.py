@@ -27,14 +27,14 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from ros_fixtures import (
     cdr_string, child_env, FullDisk, load_sequence, mounted_tmpfs, private_context, publish_paced,
-    read_truncated_bag, RECORDER_ON_FULL_DISK, SpinningExecutor, wait_until)
+    read_truncated_bag, RECORDER_ON_FULL_DISK, REPO, SpinningExecutor, wait_until)
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 import yaml
 
 PREFIX = f'/rel_test_{os.getpid()}'
-TEST_DIR = os.path.dirname(os.path.abspath(__file__))
+TEST_DIR = os.path.join(REPO, 'test')
 T0_NS = 1_700_000_000_000_000_000
 MAGIC = b'\x89MCAP0\r\n'
 DISK_KIB = 256

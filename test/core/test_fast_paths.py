@@ -7,9 +7,9 @@ differences of w and the invariant J (I - J^+ J) = 0. The two paths order their 
 differently, so they agree to rounding, not to the bit.
 """
 
-from pathlib import Path
 import traceback
 
+from conftest import REPO
 from fault_tolerant_planner.core import kinematics as kin
 from fault_tolerant_planner.core.arm_model import ArmModel, load_arm_model
 from fault_tolerant_planner.core.joint_lock import healthy_mask
@@ -18,7 +18,7 @@ from fault_tolerant_planner.core.resolved_rate import (
 import numpy as np
 import pytest
 
-CONFIG = Path(__file__).resolve().parent.parent / 'config'
+CONFIG = REPO / 'config'
 STEP = 1e-6
 """Central-difference step for dw/dq, rad."""
 

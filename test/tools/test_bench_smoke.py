@@ -1,10 +1,11 @@
 """The offline benchmark script runs and prints its table (no timing is asserted)."""
 
-from pathlib import Path
 import subprocess
 import sys
 
-SCRIPT = Path(__file__).resolve().parent.parent / 'bench' / 'bench_offline.py'
+from conftest import REPO
+
+SCRIPT = REPO / 'bench' / 'bench_offline.py'
 
 
 def test_bench_quick_run_prints_the_table():

@@ -1,10 +1,11 @@
 """The goal-planning benchmark runs and prints its table (no timing is asserted)."""
 
-from pathlib import Path
 import subprocess
 import sys
 
-SCRIPT = Path(__file__).resolve().parent.parent / 'bench' / 'bench_goal_planning.py'
+from conftest import REPO
+
+SCRIPT = REPO / 'bench' / 'bench_goal_planning.py'
 
 
 def test_bench_quick_run_prints_precompute_and_goal_side_by_side():

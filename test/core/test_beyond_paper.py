@@ -1,10 +1,10 @@
 """Beyond the paper: direct c(t), unknown joint, report; each claim checked on 4.3."""
 
 import json
-from pathlib import Path
 import subprocess
 import sys
 
+from conftest import REPO
 from fault_tolerant_planner.core.coefficient_file import load_coefficient_file
 from fault_tolerant_planner.core.direct_fit import bernstein_basis, fit_direct
 from fault_tolerant_planner.core.online_planner import OnlinePlanner
@@ -129,7 +129,7 @@ def test_report_command():
                for m in ('paper', 'direct'))
     assert figures['unknown_joint']['status'] == 'no_gain'
     # The README's tables are this output.
-    readme = ' '.join((Path(__file__).resolve().parent.parent / 'README.md').read_text(
+    readme = ' '.join((REPO / 'README.md').read_text(
         encoding='utf-8').split())
     for name, row in joints.items():
         cells = [f'{100 * row[m]["avg_reduction"]:.1f} % / {100 * row[m]["max_reduction"]:.1f} %'

@@ -1,6 +1,6 @@
 # Scenario 4.3 with another target and duration.
 name: other_target
-arm: ../../config/ssrms_arm.yaml
+arm: ../../../config/ssrms_arm.yaml
 start_configuration_deg: [-61.5146, -176.322, 145.8516, -60.7288, 129.9836, 169.1376,
   0]
 target_position: [9.0, 1.0, 3.5]
