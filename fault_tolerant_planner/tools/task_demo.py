@@ -139,23 +139,33 @@ def summarise_tasks(bag: Path, task_file: TaskFile) -> dict:
     Return per goal and per lock what the recording shows.
 
     Goals: the statuses of each goal (by its label) in order; the first ``moving`` one
-    carries the plan. Locks: each ``planner/velocity_jump`` message, with the task it hit.
+    carries the plan. Locks: each ``planner/velocity_jump`` message, with the task it hit and
+    the lock reported last before it; for a goal's task also the jumps of the same task in the
+    core's simulation with its c(t) and with c = 0 (:mod:`task_jumps`).
     """
-    from fault_tolerant_planner.tools.log_reader import read_messages
-    messages = read_messages(bag, topics=['/' + topics.STATUS.name,
-                                          '/' + topics.VELOCITY_JUMP.name])
+    from fault_tolerant_planner.core.online_planner import DEFAULT_GAIN
+    from fault_tolerant_planner.core.scenario import load_scenario
+    from fault_tolerant_planner.paths import config_file
+    from fault_tolerant_planner.tools.log_reader import read_messages, stamp_ns
+    from fault_tolerant_planner.tools.task_jumps import names_of, simulated_jumps
+    scenario = load_scenario(config_file(task_file.scenario))
+    recorded = (topics.STATUS, topics.VELOCITY_JUMP, topics.JOINT_LOCK, topics.TASK_TIME,
+                topics.JOINT_STATES)
+    names = {t: '/' + t.name for t in recorded}
+    messages = read_messages(bag, topics=list(names.values()))
     statuses = [(m.log_time_ns, {v.key: v.value for v in m.message.values})
-                for m in messages if m.topic == '/' + topics.STATUS.name]
-    goals = []
+                for m in messages if m.topic == names[topics.STATUS]]
+    goals, first_moving = [], {}
     for event in task_file.goals:
         label = GoalRequest(np.atleast_2d(event.value),
                             'point' if event.kind == 'goal' else 'path').label()
-        mine = [v for _, v in statuses if v.get('goal') == label]
+        mine = [(t, v) for t, v in statuses if v.get('goal') == label]
         entry = {'goal': label, 'sent_at_s': event.at,
-                 'states': list(dict.fromkeys(v['state'] for v in mine))}
-        moving = [v for v in mine if v['state'] == 'moving' and 'method' in v]
+                 'states': list(dict.fromkeys(v['state'] for _, v in mine))}
+        moving = [(t, v) for t, v in mine if v['state'] == 'moving' and 'method' in v]
         if moving:
-            plan = moving[0]
+            first_moving[label] = (moving[0][0], moving[0][1], event)
+            plan = moving[0][1]
             entry.update({'method': plan['method'],
                           'expected_reduction': float(plan['expected_reduction']),
                           'planning_time_s': float(plan['planning_time_s']),
@@ -164,20 +174,33 @@ def summarise_tasks(bag: Path, task_file: TaskFile) -> dict:
                           'planned_locked': plan.get('planned_locked', ''),
                           'duration_s': float(plan.get('goal_duration_s', 'nan')),
                           'plan_reason': plan.get('plan_reason', '')})
-        rejected = [v for v in mine if v['state'] == 'rejected']
+        rejected = [v for _, v in mine if v['state'] == 'rejected']
         if rejected:
             entry['reason'] = rejected[0]['reason']
         goals.append(entry)
+    reports = [m for m in messages if m.topic == names[topics.JOINT_LOCK]]
     locks = []
     for m in messages:
-        if m.topic != '/' + topics.VELOCITY_JUMP.name:
+        if m.topic != names[topics.VELOCITY_JUMP]:
             continue
         before = [v for t, v in statuses if t <= m.log_time_ns]
+        reported = [r for r in reports if r.log_time_ns <= m.log_time_ns]
         jump = np.array(m.message.velocity)
-        locks.append({'task': before[-1].get('task', '') if before else '',
-                      'locked_before': before[-1].get('locked_joints', '') if before else '',
-                      'jump_norm_rad_s': float(np.linalg.norm(jump)),
-                      'jump_rad_s': jump.tolist()})
+        lock = {'task': before[-1].get('task', '') if before else '',
+                'joint': reported[-1].message.data if reported else '',
+                'locked_before': before[-1].get('locked_joints', '') if before else '',
+                'jump_norm_rad_s': float(np.linalg.norm(jump)), 'jump_rad_s': jump.tolist()}
+        if lock['task'] in first_moving and reported:
+            moving_ns, plan, event = first_moving[lock['task']]
+            lock.update(simulated_jumps(
+                messages, scenario.arm, points=np.atleast_2d(event.value),
+                moving_ns=moving_ns, locked=names_of(plan.get('planned_locked', '')),
+                joint=lock['joint'], lock_ns=reported[-1].log_time_ns,
+                jump_stamp_ns=stamp_ns(m.message), planner=task_file.planner,
+                default_candidate=scenario.lock_joint,
+                threshold=scenario.position_threshold, dt=scenario.control_interval,
+                gain=float(task_file.planner.get('feedback_gain', DEFAULT_GAIN))))
+        locks.append(lock)
     return {'goals': goals, 'locks': locks}
 
 
@@ -197,8 +220,14 @@ def format_tasks(result: dict) -> str:
             lines.append(f'goal {i} {goal["goal"]}: {" -> ".join(goal["states"]) or "no status"}'
                          + (f'; {goal["reason"]}' if 'reason' in goal else ''))
     for lock in result['locks']:
-        lines.append(f'lock during {lock["task"]} (locked before: {lock["locked_before"]}): '
-                     f'measured jump {lock["jump_norm_rad_s"]:.4e} rad/s')
+        line = (f'lock of {lock["joint"]} during {lock["task"]} (locked before: '
+                f'{lock["locked_before"]}): measured jump {lock["jump_norm_rad_s"]:.4e} rad/s')
+        if 'c0_jump_norm_rad_s' in lock:
+            line += (f'; simulated {lock["simulated_jump_norm_rad_s"]:.4e} rad/s with its '
+                     f'c(t) ({lock["method"]}), {lock["c0_jump_norm_rad_s"]:.4e} rad/s with '
+                     f'c = 0 (lock tick {lock["lock_tick"]}, switch tick '
+                     f'{lock["switch_tick"]})')
+        lines.append(line)
     return '\n'.join(lines)
 
 
