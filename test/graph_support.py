@@ -7,6 +7,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from ros_fixtures import wait_until
 from sensor_msgs.msg import JointState
 
 NAMES = [f'joint_{i}' for i in range(1, 8)]
@@ -33,11 +34,7 @@ class Graph:
         return self.received[topic]
 
     def spin_until(self, predicate, timeout_s=10.0, what='condition'):
-        deadline = time.monotonic() + timeout_s
-        while not predicate():
-            if time.monotonic() > deadline:
-                raise AssertionError(f'timed out waiting for {what}')
-            self.executor.spin_once(timeout_sec=0.01)
+        wait_until(predicate, timeout_s=timeout_s, what=what, executor=self.executor)
 
     def spin_for(self, seconds):
         end = time.monotonic() + seconds

@@ -43,13 +43,25 @@ def child_env(**extra: str) -> Dict[str, str]:
 
 
 def wait_until(predicate: Callable[[], bool], *, timeout_s: float, what: str,
-               period_s: float = 0.01) -> None:
-    """Poll ``predicate`` until it is true; fail the test after ``timeout_s`` seconds."""
+               period_s: float = 0.01, executor=None,
+               check: Callable[[], None] | None = None) -> None:
+    """
+    Wait until ``predicate`` is true; fail the test after ``timeout_s`` seconds.
+
+    The one wait of the tests: between two looks it spins ``executor`` once (for up to
+    ``period_s``) or, without one, sleeps ``period_s``; ``check`` (if given) runs at every look
+    and may fail the test early (e.g. a node process that exited).
+    """
     deadline = time.monotonic() + timeout_s
     while not predicate():
+        if check is not None:
+            check()
         if time.monotonic() > deadline:
             raise AssertionError(f'timed out after {timeout_s} s waiting for {what}')
-        time.sleep(period_s)
+        if executor is not None:
+            executor.spin_once(timeout_sec=period_s)
+        else:
+            time.sleep(period_s)
 
 
 def cdr_string(text: str) -> bytes:

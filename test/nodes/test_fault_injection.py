@@ -19,6 +19,7 @@ import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
+from ros_fixtures import wait_until
 from sensor_msgs.msg import JointState
 
 SCENARIO = str(CONFIG / 'scenario_4_3.yaml')
@@ -215,10 +216,7 @@ def loop(tmp_path):
     processes.start('sim_arm_node', scenario=SCENARIO)
 
     def spin_until(predicate, timeout_s, what):
-        deadline = time.monotonic() + timeout_s
-        while not predicate():
-            assert time.monotonic() < deadline, f'timed out waiting for {what}'
-            executor.spin_once(timeout_sec=0.01)
+        wait_until(predicate, timeout_s=timeout_s, what=what, executor=executor)
 
     spin_until(lambda: len(seen['joint_commands']) > 30, 30, 'the loop to run')
     yield processes, seen, spin_until

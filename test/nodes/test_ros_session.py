@@ -17,6 +17,7 @@ import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
+from ros_fixtures import wait_until
 from sensor_msgs.msg import JointState, TimeReference
 from session_support import (
     bag_counts, EXECUTABLES, PARAMS_FILE, Session, stop_at_random_moments, topic_pub_once)
@@ -57,13 +58,11 @@ class Watcher:
         return (moving[-1].time_ref.sec + moving[-1].time_ref.nanosec * 1e-9) if moving else -1
 
     def spin_until(self, predicate, timeout_s: float, what: str, session=None) -> None:
-        deadline = time.monotonic() + timeout_s
-        while not predicate():
-            if session is not None:
-                assert session.alive() == set(session.processes), (
-                    f'{set(session.processes) - session.alive()} exited waiting for {what}')
-            assert time.monotonic() < deadline, f'timed out waiting for {what}'
-            self.executor.spin_once(timeout_sec=0.02)
+        def all_alive():
+            assert session.alive() == set(session.processes), (
+                f'{set(session.processes) - session.alive()} exited waiting for {what}')
+        wait_until(predicate, timeout_s=timeout_s, what=what, executor=self.executor,
+                   check=all_alive if session is not None else None)
 
     def start_task(self, session):
         """Call planner/start; while it waits for its subscribers to match, call again."""
