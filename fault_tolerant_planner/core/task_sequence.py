@@ -222,6 +222,15 @@ class TaskSequencer:
             self._plan_now(q)
         return True
 
+    def warm_up(self, q: np.ndarray, points: np.ndarray) -> None:
+        """
+        Plan a goal once in the worker and drop the plan (job 0, never current).
+
+        The first plan of a process pays for lazy imports and first calls beyond the compiled
+        kernels' own warm-up; this moves that cost to the node's start.
+        """
+        self.worker.submit(0, np.array(q, dtype=float), np.atleast_2d(points), ())
+
     def reject(self, reason: str) -> bool:
         """
         Note a goal refused before planning (a bad message); True if the state changed.

@@ -33,6 +33,7 @@ from fault_tolerant_planner import topics
 from fault_tolerant_planner.core import rate_kernel
 from fault_tolerant_planner.core.coefficient_file import load_coefficient_file
 from fault_tolerant_planner.core.errors import ConfigError
+from fault_tolerant_planner.core.kinematics import forward_kinematics
 from fault_tolerant_planner.core.online_planner import DEFAULT_GAIN, Mode, OnlinePlanner
 from fault_tolerant_planner.core.scenario import load_scenario, Scenario
 from fault_tolerant_planner.core.task_sequence import TaskSequencer, TaskState
@@ -61,6 +62,9 @@ LEVELS = {Mode.INFEASIBLE: DiagnosticStatus.ERROR, Mode.STALE: DiagnosticStatus.
 
 IDLE, MOVING, DONE = TaskState.IDLE, TaskState.MOVING, TaskState.DONE
 """States of the task on ``planner/status`` (all of them: :class:`TaskState`)."""
+
+WARM_UP_STEP = np.array([0.05, 0.0, 0.0])
+"""The goal planned (and dropped) at start, from the scenario's start tip position, m."""
 
 RUNTIME_PARAMETERS = ('feedback_gain', 'state_timeout_s')
 """Parameters that ``ros2 param set`` may change while the node runs (validated)."""
@@ -241,6 +245,8 @@ class PlannerNode(PackageNode):
             self.sequencer.close()
         self.sequencer = TaskSequencer(scenario.arm, period_s=1.0 / self.rate_hz, plan=plan,
                                        make_planner=self._task_planner)
+        start = scenario.start_configuration
+        self.sequencer.warm_up(start, forward_kinematics(scenario.arm, start) + WARM_UP_STEP)
         self.c_source, self.compensation_warning = c_source, warning
         self.joint_names = scenario.arm.joint_names
         self.arm_values = arm_source.arm_values(scenario.arm, self.arm_choice.label())
