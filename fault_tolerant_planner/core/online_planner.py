@@ -9,7 +9,8 @@ time T the planner holds zero velocity. A lock reported while the arm is at rest
 tick, or after T) changes the locked set but makes no switch and no jump: there is no motion to
 compensate. Every command passes the safety layer of
 :mod:`safe_command`: damped least squares near a singular (reduced) Jacobian, zero when fewer
-than three joints are healthy, and scaling to the joint limits of eq. (12).
+than three joints are healthy, and scaling to the joint limits of eq. (12) and to the position
+limits (no joint passes its limit by the next tick).
 
 Drift-free tracking with task-space feedback (beyond the paper). The paper integrates open loop
 (eq. 19) and accepts the drift. With the commanded task velocity
@@ -38,7 +39,7 @@ from fault_tolerant_planner.core.kinematics import joint_frames, position_jacobi
 from fault_tolerant_planner.core.path import TaskPath
 from fault_tolerant_planner.core.resolved_rate import rate_terms
 from fault_tolerant_planner.core.safe_command import (
-    damped_task_velocity, limit_scale, SafetySettings, TASK_DIMENSION)
+    damped_task_velocity, limit_scale, position_scale, SafetySettings, TASK_DIMENSION)
 import numpy as np
 
 DEFAULT_GAIN = 5.0   # 1/s, task-space feedback gain K (see the module docstring)
@@ -199,11 +200,16 @@ class OnlinePlanner:
             velocity, mode, reason = np.zeros(self.model.n_joints), Mode.INFEASIBLE, \
                 'non-finite command'
         velocity = np.where(healthy_mask(self.model.n_joints, self._locked), velocity, 0.0)
-        scale = limit_scale(velocity, self._previous, self.model.velocity_limit,
-                            self.model.acceleration_limit * self.period_s)
+        model = self.model
+        cap, binding = position_scale(velocity, q, model.position_lower, model.position_upper,
+                                      self.period_s, model.joint_names)
+        scale = limit_scale(velocity, self._previous, model.velocity_limit,
+                            model.acceleration_limit * self.period_s, cap=cap)
         if scale < 1.0:
             velocity = velocity * scale
             reason = (reason + '; ' if reason else '') + f'scaled by {scale:.3f} to the limits'
+            if binding and scale >= cap:
+                reason += f' ({binding})'
         jump = None
         if self._switch_pending:
             jump, self._switch_pending = velocity - self._previous, False

@@ -13,6 +13,9 @@ Safety layer of the online command: damped least squares near singularities, lim
 * **Limits of eq. (12).** The whole command is scaled by the largest s in [0, 1] with
   |s qd_j| <= qd_max_j and |s qd_j - qd_prev_j| <= qdd_max_j dt for every joint j, so its
   direction is kept; if no s meets the acceleration bound, the s that least exceeds it is used.
+* **Position limits.** s is also capped so that the next tick's angle q_j + s qd_j dt stays in
+  [lower_j, upper_j] for every joint (:func:`position_scale`); a joint at (or past) a limit
+  and commanded outwards forces s = 0. The cap is hard: the acceleration bound gives way to it.
 """
 
 from dataclasses import dataclass
@@ -54,15 +57,16 @@ def damped_task_velocity(jacobian: np.ndarray, xd: np.ndarray, settings: SafetyS
 
 
 def limit_scale(velocity: np.ndarray, previous: np.ndarray, velocity_limit: np.ndarray,
-                step_limit: np.ndarray) -> float:
+                step_limit: np.ndarray, *, cap: float = 1.0) -> float:
     """
-    Largest s in [0, 1] keeping s * velocity within the speed and step limits.
+    Largest s in [0, cap] keeping s * velocity within the speed and step limits.
 
     :param velocity: command, shape (n,), rad/s.  :param previous: last command, rad/s.
     :param velocity_limit: qd_max, shape (n,), rad/s.
     :param step_limit: qdd_max * dt, shape (n,), rad/s.
+    :param cap: upper bound of s in [0, 1] never exceeded, e.g. from :func:`position_scale`.
     """
-    upper = 1.0
+    upper = min(1.0, max(float(cap), 0.0))
     moving = np.abs(velocity) > 0
     if moving.any():
         upper = min(upper, float(np.min(velocity_limit[moving] / np.abs(velocity[moving]))))
@@ -85,3 +89,38 @@ def _least_violation(velocity, previous, step_limit, upper) -> float:
     candidates = np.linspace(0.0, upper, 201)
     excess = np.abs(candidates[:, None] * velocity - previous) - step_limit
     return float(candidates[np.argmin(excess.max(axis=1))])
+
+
+def position_scale(velocity: np.ndarray, position: np.ndarray, lower: np.ndarray,
+                   upper: np.ndarray, period: float, names: tuple[str, ...]
+                   ) -> tuple[float, str]:
+    """
+    Return the largest s in [0, 1] with lower <= q + s qd period <= upper, and why.
+
+    Only moving joints bound s: s <= (upper_j - q_j) / (qd_j period) for qd_j > 0 and
+    (lower_j - q_j) / (qd_j period) for qd_j < 0, a negative room (a joint past its limit
+    and commanded further out) counting as 0. A joint past its limit commanded back inwards
+    is not held back.
+
+    :param velocity: command qd, shape (n,), rad/s.
+    :param position: measured q, shape (n,), rad.
+    :param lower: lower position limits, shape (n,), rad (-inf: none).
+    :param upper: upper position limits, shape (n,), rad (inf: none).
+    :param period: time until the next command, s.
+    :param names: joint names, for the reason.
+    :return: s, and ``''`` if s = 1 or the joint that bounds it, e.g.
+        ``'panda_joint4 at its upper limit -0.0698 rad, commanded outwards'``.
+    """
+    velocity = np.asarray(velocity, dtype=float)
+    position = np.asarray(position, dtype=float)
+    room = np.where(velocity > 0, upper - position, lower - position)   # rad, signed
+    with np.errstate(divide='ignore', invalid='ignore'):
+        bound = np.where(velocity != 0, np.maximum(room / (velocity * period), 0.0), np.inf)
+    j = int(np.argmin(bound))
+    if not bound[j] < 1.0:
+        return 1.0, ''
+    side, limit = ('upper', upper[j]) if velocity[j] > 0 else ('lower', lower[j])
+    if bound[j] == 0.0:
+        return 0.0, f'{names[j]} at its {side} limit {limit:.4g} rad, commanded outwards'
+    return float(bound[j]), (f'{names[j]} {abs(limit - position[j]):.3g} rad from its {side} '
+                             f'limit {limit:.4g} rad')

@@ -99,32 +99,42 @@ def simulate(model: ArmModel, path: TaskPath, q0: np.ndarray, c: float | np.ndar
 @dataclass(frozen=True)
 class LimitReport:
     """
-    Joint limits of eq. (12) against a run.
+    Joint limits of eq. (12) and the joint position limits against a run.
 
     :ivar max_speed: max_s |qd_j|, shape (n,), rad/s.
     :ivar max_acceleration: max_s |qd_{s+1} - qd_s| / dt, shape (n,), rad/s^2, over the
         planned motion (the step at the lock is excluded: it is the objective, reported apart).
     :ivar speed_exceeded: per joint, shape (n,).  :ivar acceleration_exceeded: likewise.
+    :ivar min_position: min_s q_j, shape (n,), rad.  :ivar max_position: max_s q_j, rad.
+    :ivar position_exceeded: per joint, q_j left [lower_j, upper_j] at some step, shape (n,).
     """
 
     max_speed: np.ndarray
     max_acceleration: np.ndarray
     speed_exceeded: np.ndarray
     acceleration_exceeded: np.ndarray
+    min_position: np.ndarray
+    max_position: np.ndarray
+    position_exceeded: np.ndarray
 
     @property
     def ok(self) -> bool:
         """No limit exceeded."""
-        return not (self.speed_exceeded.any() or self.acceleration_exceeded.any())
+        return not (self.speed_exceeded.any() or self.acceleration_exceeded.any()
+                    or self.position_exceeded.any())
 
 
 def check_limits(model: ArmModel, trajectory: Trajectory) -> LimitReport:
-    """Compare a run with the model's velocity and acceleration limits (eq. 12)."""
+    """Compare a run with the model's velocity and acceleration limits (eq. 12) and its range."""
     steps = np.abs(trajectory.step_changes) / trajectory.dt
     if trajectory.lock_step is not None:
         steps = np.delete(steps, trajectory.lock_step, axis=0)
     speed = np.abs(trajectory.qd).max(axis=0)
     accel = steps.max(axis=0)
+    low, high = trajectory.q.min(axis=0), trajectory.q.max(axis=0)
     return LimitReport(max_speed=speed, max_acceleration=accel,
                        speed_exceeded=speed > model.velocity_limit,
-                       acceleration_exceeded=accel > model.acceleration_limit)
+                       acceleration_exceeded=accel > model.acceleration_limit,
+                       min_position=low, max_position=high,
+                       position_exceeded=(low < model.position_lower)
+                       | (high > model.position_upper))

@@ -5,8 +5,9 @@ A c(t) is checked at every step s = 0..N and for a lock of each joint it is made
 step 1..N (:func:`check_coefficient`); one run, lock-free or locked, with :func:`check_run`.
 Checked against eq. (12) (joint speed |qd| <= the velocity limit, command step / dt <= the
 acceleration limit, except the step at the lock itself, which is the objective of eq. 14, as
-in Section 3.2), eq. (26) (every axis of the end-effector deviation within l), a finite
-command, and the step at every segment point of a cut c(t) (eq. 35-37) against the largest
+in Section 3.2), eq. (26) (every axis of the end-effector deviation within l), every joint
+angle within the arm's position limits [lower, upper] (where it has any: the DH arm has none),
+a finite command, and the step at every segment point of a cut c(t) (eq. 35-37) against the largest
 lock jump with c = 0. Each failed check is reported at its worst as a :class:`Violation`
 whose ``message`` says in one line what failed, where and by how much.
 """
@@ -14,9 +15,13 @@ whose ``message`` says in one line what failed, where and by how much.
 from dataclasses import dataclass
 
 from fault_tolerant_planner.core.arm_model import ArmModel
+from fault_tolerant_planner.core.joint_lock import healthy_mask
 from fault_tolerant_planner.core.path import TaskPath
+from fault_tolerant_planner.core.simulation import function_table, locked_runs
 from fault_tolerant_planner.core.trajectory import simulate
 import numpy as np
+
+FULL_TURN = 2.0 * np.pi   # rad, the scale of a joint-limit excess on a one-sided range
 
 
 @dataclass(frozen=True)
@@ -25,13 +30,16 @@ class Violation:
     The worst breach of one check of a c(t), where it happens and by how much.
 
     :ivar check: ``'speed'`` (eq. 12, g_1), ``'acceleration'`` (eq. 12, g_2), ``'position'``
-        (eq. 26), ``'singular'`` (no finite command) or ``'segment_step'`` (the step of a
-        lock-free run where c(t) is cut, against the largest lock jump with c = 0).
+        (eq. 26), ``'joint_limit'`` (a joint angle outside [lower, upper]), ``'singular'``
+        (no finite command) or ``'segment_step'`` (the step of a lock-free run where c(t)
+        is cut, against the largest lock jump with c = 0).
     :ivar run: ``'lock-free run'`` or ``'<joint> locked at t_f = ... s'``.
-    :ivar subject: the joint (speed, acceleration) or axis (position) concerned, or ``''``.
-    :ivar time: t of the command (or of the configuration, for a deviation), s.
+    :ivar subject: the joint (speed, acceleration, joint limit) or axis (position)
+        concerned, or ``''``.
+    :ivar time: t of the command (or of the configuration, for a deviation or an angle), s.
     :ivar value: the breaching value; :ivar limit: the bound it breaks (``unit``).
     :ivar uncompensated: the same quantity with c = 0, if known.
+    :ivar span: for a joint limit, the joint's range upper - lower (rad; inf if one-sided).
     """
 
     check: str
@@ -42,11 +50,22 @@ class Violation:
     limit: float
     unit: str
     uncompensated: float | None = None
+    span: float | None = None
 
     @property
     def ratio(self) -> float:
-        """Return value / limit (inf for a singular run)."""
-        return np.inf if self.check == 'singular' else self.value / self.limit
+        """
+        Return value / limit (inf for a singular run).
+
+        A joint limit, whose bound may be 0 or negative, gives 1 + excess / span instead (the
+        excess over a full turn for a one-sided range), so it ranks with the other checks.
+        """
+        if self.check == 'singular':
+            return np.inf
+        if self.check == 'joint_limit':
+            span = self.span if self.span is not None and np.isfinite(self.span) else FULL_TURN
+            return 1.0 + abs(self.value - self.limit) / span
+        return self.value / self.limit
 
     @property
     def message(self) -> str:
@@ -54,6 +73,14 @@ class Violation:
         where = f'{self.run}: '
         if self.check == 'singular':
             return f'{where}no finite command at t = {self.time:.2f} s (singular Jacobian)'
+        if self.check == 'joint_limit':
+            side, sign = ('upper', '>') if self.value > self.limit else ('lower', '<')
+            text = (f'{where}{self.subject} angle at t = {self.time:.2f} s: {self.value:.4g} '
+                    f'rad {sign} {self.limit:.4g} rad {side} limit (by '
+                    f'{abs(self.value - self.limit):.3g} rad)')
+            if self.uncompensated is not None:
+                text += f' (c = 0: {self.uncompensated:.4g} rad)'
+            return text
         scale, unit = (1e3, 'mm') if self.unit == 'm' else (1.0, self.unit)
         what = {'speed': f'{self.subject} speed', 'acceleration': f'{self.subject} acceleration',
                 'position': f'deviation in {self.subject}',
@@ -105,8 +132,9 @@ def check_coefficient(model: ArmModel, path: TaskPath, q0: np.ndarray, sweeps: d
     Checked, against eq. (12) and (26): in the lock-free run and in each locked run, every
     commanded joint speed (|qd| <= velocity limit), every step of the commands divided by dt
     (acceleration limit; the step at the lock itself is the objective and is not checked,
-    as in Section 3.2), every axis of the end-effector deviation (threshold l) and a finite
-    command; and at every step where c(t) is cut (changes between 0 and non-zero: the
+    as in Section 3.2), every axis of the end-effector deviation (threshold l), every joint
+    angle against the position limits (if the arm has any) and a finite command; and at
+    every step where c(t) is cut (changes between 0 and non-zero: the
     segment points of eq. 35-37), the step ||qd_{s+1} - qd_s|| of the lock-free run against
     the largest lock jump with c = 0 (a cut may not make a bigger step than any jump it is
     meant to save).
@@ -116,6 +144,7 @@ def check_coefficient(model: ArmModel, path: TaskPath, q0: np.ndarray, sweeps: d
     :param threshold: l, shape (3,), m.
     :param uncompensated: the same sweeps with c = 0, for the segment-step bound and to
         quote the c = 0 value beside a breach (None: no segment-step check).
+    :param q0: start configuration, shape (n,), rad.
     """
     names, dt = model.joint_names, path.dt
     first = next(iter(sweeps.values()))
@@ -124,8 +153,11 @@ def check_coefficient(model: ArmModel, path: TaskPath, q0: np.ndarray, sweeps: d
              if uncompensated else None)
     found = list(check_run(model, path, first.healthy_qd, first.healthy_deviation,
                            threshold, c=first.c, segment_step_bound=bound,
-                           uncompensated=zero_free).violations)
+                           uncompensated=zero_free, q0=q0).violations)
+    free_q = joint_angles(q0, first.healthy_qd, dt) if has_position_limits(model) else None
     for k, sweep in sweeps.items():
+        if free_q is not None:
+            found.extend(_locked_joint_limits(model, path, free_q, sweep, k))
         zero = uncompensated.get(k) if uncompensated else None
         for check, values, limit, unit, subjects, zero_values in (
                 ('speed', sweep.max_speed, model.velocity_limit, 'rad/s', names,
@@ -168,9 +200,10 @@ def check_coefficient(model: ArmModel, path: TaskPath, q0: np.ndarray, sweeps: d
 def check_run(model: ArmModel, path: TaskPath, qd: np.ndarray, deviation: np.ndarray,
               threshold: np.ndarray, *, c: np.ndarray | None = None,
               segment_step_bound: float | None = None, uncompensated=None,
-              lock_step: int | None = None, run: str = 'lock-free run') -> CoefficientCheck:
+              lock_step: int | None = None, run: str = 'lock-free run',
+              q0: np.ndarray | None = None) -> CoefficientCheck:
     """
-    Check one run at every step 0..N: eq. (12), eq. (26), finite commands.
+    Check one run at every step 0..N: eq. (12), eq. (26), joint position limits, finite commands.
 
     :param qd: qd_s for s = 0..N + 1 (qd_{N+1} the hold), shape (N + 2, n), rad/s.
     :param deviation: p_e - x_d, shape (N + 1, 3), m.
@@ -180,6 +213,8 @@ def check_run(model: ArmModel, path: TaskPath, qd: np.ndarray, deviation: np.nda
     :param lock_step: the step qd_{f+1} - qd_f at this step (the jump at a lock or switch,
         the objective) is left out of the acceleration check.
     :param run: how the messages name the run.
+    :param q0: start configuration q_0, shape (n,), rad: the angles q_s (eq. 19) are then
+        checked against the arm's position limits (None: not checked).
     """
     found: list[Violation] = []
     dt = path.dt
@@ -207,6 +242,13 @@ def check_run(model: ArmModel, path: TaskPath, qd: np.ndarray, deviation: np.nda
                                    float(values[r, j]), float(limit[j]), unit,
                                    None if zero_values is None
                                    else float(zero_values[:, j].max())))
+    if q0 is not None and has_position_limits(model):
+        rows = len(deviation)
+        breach = _joint_limit_violation(
+            model, joint_angles(q0, qd[:rows + 1], dt), dt, run,
+            zero_q=None if zero is None else joint_angles(q0, zero.healthy_qd[:rows + 1], dt))
+        if breach is not None:
+            found.append(breach)
     if c is not None and segment_step_bound is not None:
         cut = np.flatnonzero(np.diff(np.asarray(c)[:-1] != 0.0))
         norms = np.linalg.norm(np.diff(qd, axis=0), axis=1)
@@ -215,3 +257,85 @@ def check_run(model: ArmModel, path: TaskPath, qd: np.ndarray, deviation: np.nda
                 found.append(Violation('segment_step', run, '', float(s * dt),
                                        float(norms[s]), segment_step_bound, 'rad/s'))
     return CoefficientCheck(violations=tuple(sorted(found, key=lambda v: -v.ratio)))
+
+
+def has_position_limits(model: ArmModel) -> bool:
+    """Return True if any joint of ``model`` has a finite position limit."""
+    return bool(np.isfinite(model.position_lower).any()
+                or np.isfinite(model.position_upper).any())
+
+
+def joint_angles(q0: np.ndarray, qd: np.ndarray, dt: float) -> np.ndarray:
+    """
+    Return the angles of a run, q_s = q_0 + dt (qd_1 + ... + qd_s) (eq. 19), s = 0..S - 1.
+
+    :param q0: q_0, shape (n,), rad.
+    :param qd: qd_0..qd_S (qd_0 and any later rows unused), shape (S + 1, n) or longer, rad/s.
+    :param dt: control interval, s.
+    :return: shape (S, n), rad, for S = len(qd) - 1.
+    """
+    q0 = np.asarray(q0, dtype=float)
+    return np.vstack([q0[None], q0 + dt * np.cumsum(qd[1:-1], axis=0)])
+
+
+def _joint_limit_violation(model: ArmModel, q: np.ndarray, dt: float, run: str, *,
+                           first_step: int = 0, zero_q: np.ndarray | None = None
+                           ) -> Violation | None:
+    """
+    Return the worst joint angle outside [lower, upper], or None.
+
+    :param q: angles, row r at t = (first_step + r) dt, shape (R, n), rad (nan rows skipped).
+    :param zero_q: the same run's angles with c = 0, to quote beside the breach.
+    """
+    lower, upper = model.position_lower, model.position_upper
+    span = upper - lower
+    with np.errstate(invalid='ignore'):
+        excess = np.fmax(q - upper, lower - q)            # rad, > 0 outside the range
+        excess = np.where(np.isnan(excess), -np.inf, excess)
+    scaled = excess / np.where(np.isfinite(span), span, FULL_TURN)
+    r, j = np.unravel_index(np.argmax(scaled), scaled.shape)
+    if not excess[r, j] > 0.0:
+        return None
+    value = float(q[r, j])
+    above = value > upper[j]
+    zero = None
+    if zero_q is not None:
+        zero = float(zero_q[:, j].max() if above else zero_q[:, j].min())
+    return Violation('joint_limit', run, model.joint_names[j], float((first_step + r) * dt),
+                     value, float(upper[j] if above else lower[j]), 'rad', zero,
+                     span=float(span[j]))
+
+
+def _locked_joint_limits(model: ArmModel, path: TaskPath, free_q: np.ndarray, sweep,
+                         k: int) -> list[Violation]:
+    """
+    Return the worst joint-limit breach of the runs with joint ``k`` locked at steps 1..N.
+
+    The sweep keeps maxima only. A run locked at f moves each joint by at most
+    (N - f) dt max |qd| after q_f, so only the lock steps where that bound leaves the range
+    are rerun (batched, with their angles recorded).
+
+    :param free_q: angles of the lock-free run, shape (N + 1, n), rad.
+    :param sweep: the :class:`SweepResult` of joint ``k``.
+    """
+    n_steps, dt = path.n_steps, path.dt
+    steps = np.arange(1, n_steps + 1)
+    q_lock = free_q[steps]
+    with np.errstate(invalid='ignore'):
+        travel = sweep.max_speed * ((n_steps - steps) * dt)[:, None]
+        inside = ((q_lock - travel >= model.position_lower)
+                  & (q_lock + travel <= model.position_upper)).all(axis=1)
+    flagged = steps[~inside]
+    if not flagged.size:
+        return []
+    table = np.repeat(function_table(sweep.c, path), len(flagged), axis=0)
+    runs = locked_runs(model, path, free_q[flagged], flagged,
+                       healthy_mask(model.n_joints, (k,)), table, record=True)
+    worst = None
+    for f, q in zip(flagged.tolist(), runs.q):
+        breach = _joint_limit_violation(
+            model, q[f:], dt, f'{model.joint_names[k]} locked at t_f = {f * dt:.2f} s',
+            first_step=f)
+        if breach is not None and (worst is None or breach.ratio > worst.ratio):
+            worst = breach
+    return [] if worst is None else [worst]
