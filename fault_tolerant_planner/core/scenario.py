@@ -2,13 +2,30 @@
 A planning scenario: arm, start configuration, straight-line task, lock and search settings.
 
 Loaded from YAML (see ``config/scenario_4_2.yaml``). Angles of the start configuration are given
-with their unit in the key (``start_configuration_deg`` or ``start_configuration_rad``); every
-other quantity is SI (m, s, rad).
+with their unit in the key (``start_configuration_deg`` or ``start_configuration_rad``), as a
+list in the arm's joint order or as a mapping ``{joint name: angle}`` naming every joint once
+(``config/scenario_panda.yaml``); every other quantity is SI (m, s, rad).
+
+The arm's limits (from its DH YAML or URDF ``<limit>`` tags) may be overridden by an optional
+``limits`` mapping, applied with :meth:`ArmModel.with_limits`; each field is one value for
+every joint, or a mapping ``{joint name: value}`` for some joints (the others keep the arm's)::
+
+    limits:
+      velocity_limit: 1.0                          # rad/s, > 0 (eq. 12)
+      acceleration_limit: {panda_joint4: 5.0}      # rad/s^2, > 0 (eq. 12)
+      position_limits_deg: {panda_joint4: [-170.0, -10.0]}   # [lower, upper]
+
+``position_limits_deg`` (or ``position_limits_rad``, not both) gives a pair [lower, upper] per
+joint, or one pair for all; ``null`` for one side keeps the arm's. Unknown fields or joint
+names, values <= 0 and lower >= upper are rejected with a :class:`ConfigError` naming the
+field (e.g. ``limits.position_limits_deg.panda_joint4``). Position limits are checked offline
+(:mod:`verification`) and enforced online (:mod:`safe_command`); a start configuration outside
+them is rejected.
 
 The loader rejects what no c(t) can fix, naming it (:class:`InfeasibleScenarioError`): a
 target beyond the arm's reach (the sum of its link lengths sqrt(a_i^2 + d_i^2) and the tool
 offset), a blend longer than half the duration, and a task whose lock-free run with c = 0
-already breaks eq. (12), the position threshold of eq. (26) or meets a singular Jacobian
+already breaks eq. (12), a joint position limit, the position threshold of eq. (26) or meets a singular Jacobian
 (which joint or axis, when and by how much).
 """
 
@@ -104,15 +121,110 @@ class Scenario:
         return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def _start_configuration(data: dict, n: int, source: str) -> np.ndarray:
+def _start_configuration(data: dict, arm: ArmModel, source: str) -> np.ndarray:
+    """Return q_0 (rad) from a list in joint order or a {joint name: angle} mapping."""
     has_deg, has_rad = 'start_configuration_deg' in data, 'start_configuration_rad' in data
     if has_deg == has_rad:
         raise ConfigError('start_configuration_deg',
                           'give exactly one of start_configuration_deg, start_configuration_rad',
                           source=source)
     key = 'start_configuration_deg' if has_deg else 'start_configuration_rad'
-    values = as_vector(data[key], key, n, source=source)
-    return np.deg2rad(values) if has_deg else values
+    value, names = data[key], arm.joint_names
+    if isinstance(value, dict):
+        missing = [name for name in names if name not in value]
+        unknown = [str(name) for name in value if name not in names]
+        if missing or unknown:
+            problems = ([f'missing joints {missing}'] if missing else []) + (
+                [f'unknown joints {unknown}'] if unknown else [])
+            raise ConfigError(key, f"{'; '.join(problems)}; the arm has {names}", source=source)
+        values = np.array([as_float(value[name], f'{key}.{name}', source=source)
+                           for name in names])
+    else:
+        values = as_vector(value, key, arm.n_joints, source=source)
+    q0 = np.deg2rad(values) if has_deg else values
+    for j, name in enumerate(names):
+        lower, upper = arm.position_lower[j], arm.position_upper[j]
+        if not lower <= q0[j] <= upper:
+            shown = np.rad2deg if has_deg else (lambda angle: angle)
+            raise ConfigError(key, f'{name} = {shown(q0[j]):.6g} is outside its position limits '
+                              f'[{shown(lower):.6g}, {shown(upper):.6g}]', source=source)
+    return q0
+
+
+_LIMIT_FIELDS = ('velocity_limit', 'acceleration_limit', 'position_limits_deg',
+                 'position_limits_rad')
+
+
+def _per_joint(value: object, field: str, arm: ArmModel, source: str) -> dict:
+    """Return {joint index: value} from one value for all or a {joint name: value} mapping."""
+    if not isinstance(value, dict):
+        return {j: value for j in range(arm.n_joints)}
+    unknown = [str(name) for name in value if name not in arm.joint_names]
+    if unknown:
+        raise ConfigError(f'{field}.{unknown[0]}', f'unknown joint {unknown[0]!r}; the arm '
+                          f'has {arm.joint_names}', source=source)
+    if not value:
+        raise ConfigError(field, 'must name at least one joint', source=source)
+    return {arm.joint_index(name): item for name, item in value.items()}
+
+
+def apply_limit_overrides(arm: ArmModel, data: object, *, source: str = '<scenario>'
+                          ) -> ArmModel:
+    """
+    Return ``arm`` with the limits of a scenario's ``limits`` mapping (see the module text).
+
+    :param data: the parsed ``limits`` value (None: no override).
+    :raises ConfigError: naming the field (``limits.<field>[.<joint>]``) at fault.
+    """
+    if data is None:
+        return arm
+    if not isinstance(data, dict):
+        raise ConfigError('limits', f'must be a mapping of {_LIMIT_FIELDS}', source=source)
+    for key in data:
+        if key not in _LIMIT_FIELDS:
+            raise ConfigError(f'limits.{key}', f'unknown field; expected one of {_LIMIT_FIELDS}',
+                              source=source)
+    if 'position_limits_deg' in data and 'position_limits_rad' in data:
+        raise ConfigError('limits.position_limits_deg', 'give position_limits_deg or '
+                          'position_limits_rad, not both', source=source)
+    changes = {}
+    for key, name in (('velocity_limit', 'velocity'), ('acceleration_limit', 'acceleration')):
+        if key in data:
+            field = f'limits.{key}'
+            value = getattr(arm, key).copy()
+            for j, item in _per_joint(data[key], field, arm, source).items():
+                where = field if not isinstance(data[key], dict) else \
+                    f'{field}.{arm.joint_names[j]}'
+                value[j] = as_float(item, where, source=source, minimum=0.0,
+                                    exclusive_minimum=True)
+            changes[name] = value
+    for key in ('position_limits_deg', 'position_limits_rad'):
+        if key in data:
+            changes.update(_position_overrides(arm, data[key], f'limits.{key}', source))
+    try:
+        return arm.with_limits(**changes)
+    except ConfigError as exc:
+        raise ConfigError(f'limits.{exc.field}', exc.problem, source=source) from None
+
+
+def _position_overrides(arm: ArmModel, value: object, field: str, source: str) -> dict:
+    """Return the lower and upper limits (rad) after the [lower, upper] pairs of ``value``."""
+    lower, upper = arm.position_lower.copy(), arm.position_upper.copy()
+    to_rad = np.deg2rad if field.endswith('_deg') else float
+    for j, pair in _per_joint(value, field, arm, source).items():
+        where = field if not isinstance(value, dict) else f'{field}.{arm.joint_names[j]}'
+        if not isinstance(pair, (list, tuple)) or len(pair) != 2:
+            raise ConfigError(where, f'must be a pair [lower, upper] (null keeps the arm\'s), '
+                              f'got {pair!r}', source=source)
+        if pair[0] is not None:
+            lower[j] = to_rad(as_float(pair[0], f'{where}[0]', source=source))
+        if pair[1] is not None:
+            upper[j] = to_rad(as_float(pair[1], f'{where}[1]', source=source))
+        if not lower[j] < upper[j]:
+            shown, unit = (np.rad2deg, 'deg') if field.endswith('_deg') else (float, 'rad')
+            raise ConfigError(where, f'lower {shown(lower[j]):.6g} {unit} must be below upper '
+                              f'{shown(upper[j]):.6g} {unit}', source=source)
+    return {'lower': lower, 'upper': upper}
 
 
 def scenario_from_dict(data: dict, *, base_dir: Path, source: str = '<scenario>',
@@ -128,7 +240,7 @@ def scenario_from_dict(data: dict, *, base_dir: Path, source: str = '<scenario>'
         if not isinstance(arm_file, str):
             raise ConfigError('arm', 'must be a path to an arm model YAML file', source=source)
         arm = load_arm_model(base_dir / arm_file)
-    n = arm.n_joints
+    arm = apply_limit_overrides(arm, data.get('limits'), source=source)
     duration = as_float(require(data, 'duration', source=source), 'duration', source=source,
                         minimum=0.0, exclusive_minimum=True)
     dt = as_float(require(data, 'control_interval', source=source), 'control_interval',
@@ -177,7 +289,7 @@ def scenario_from_dict(data: dict, *, base_dir: Path, source: str = '<scenario>'
         raise ConfigError('position_threshold', 'must be > 0 m on every axis', source=source)
     scenario = Scenario(
         name=str(data.get('name', Path(source).stem)), arm=arm,
-        start_configuration=_start_configuration(data, n, source), target_position=target,
+        start_configuration=_start_configuration(data, arm, source), target_position=target,
         duration=duration, blend_time=blend, control_interval=dt, lock_joint=lock_joint,
         lock_time=lock_time, position_threshold=threshold, c_search=c_search,
         sampling=sampling)
@@ -209,7 +321,8 @@ def check_task_feasible(scenario: Scenario, *, source: str | None = None) -> Non
             f'{reach:.4g} m', source=source)
     path = scenario.path()
     run = simulate(arm, path, scenario.start_configuration, 0.0)
-    check = check_run(arm, path, run.qd, run.deviation, scenario.position_threshold)
+    check = check_run(arm, path, run.qd, run.deviation, scenario.position_threshold,
+                      q0=scenario.start_configuration)
     if not check.ok:
         worst = check.violations[0]
         if worst.check == 'singular':
