@@ -25,8 +25,8 @@ them is rejected.
 The loader rejects what no c(t) can fix, naming it (:class:`InfeasibleScenarioError`): a
 target beyond the arm's reach (the sum of its link lengths sqrt(a_i^2 + d_i^2) and the tool
 offset), a blend longer than half the duration, and a task whose lock-free run with c = 0
-already breaks eq. (12), a joint position limit, the position threshold of eq. (26) or meets a singular Jacobian
-(which joint or axis, when and by how much).
+already breaks eq. (12), a joint position limit, the position threshold of eq. (26) or meets a
+singular Jacobian (which joint or axis, when and by how much).
 """
 
 from dataclasses import dataclass
@@ -214,8 +214,8 @@ def _position_overrides(arm: ArmModel, value: object, field: str, source: str) -
     for j, pair in _per_joint(value, field, arm, source).items():
         where = field if not isinstance(value, dict) else f'{field}.{arm.joint_names[j]}'
         if not isinstance(pair, (list, tuple)) or len(pair) != 2:
-            raise ConfigError(where, f'must be a pair [lower, upper] (null keeps the arm\'s), '
-                              f'got {pair!r}', source=source)
+            raise ConfigError(where, f'must be a pair [lower, upper] (null keeps the limit of '
+                              f'the arm), got {pair!r}', source=source)
         if pair[0] is not None:
             lower[j] = to_rad(as_float(pair[0], f'{where}[0]', source=source))
         if pair[1] is not None:
