@@ -1,6 +1,8 @@
 """Joint position limits: the offline checks of every run and the online cap of the command."""
 
 from conftest import CONFIG
+from fault_tolerant_planner.core.goal_planning import plan_goal
+from fault_tolerant_planner.core.methods import Method
 from fault_tolerant_planner.core.online_planner import Mode, OnlinePlanner
 from fault_tolerant_planner.core.safe_command import limit_scale, position_scale
 from fault_tolerant_planner.core.scenario import load_scenario
@@ -124,6 +126,28 @@ def test_locked_runs_past_a_limit_the_lock_free_run_respects_are_found(panda):
     check = check_coefficient(roomy, path, scenario.start_configuration, {LOCKED: sweep},
                               scenario.position_threshold)
     assert _joint_limit(check) is None
+
+
+def test_goal_planning_refuses_a_c_t_whose_locked_runs_leave_the_range(panda):
+    scenario, _, _ = panda
+    q0, goal = scenario.start_configuration, scenario.target_position
+    kwargs = {'lock_candidates': LOCKED, 'duration': 6.0, 'blend': 1.5}
+    plan = plan_goal(scenario.arm, q0, goal, **kwargs)
+    assert plan.method == Method.DIRECT
+    path = plan.path
+    c = plan.c_of_t(path.times)
+    free = simulate(scenario.arm, path, q0, c)
+    angles = _locked_angles(scenario, path, c)
+    gap = angles.max(axis=(0, 1)) - free.q.max(axis=0)
+    j = int(np.argmax(gap))
+    assert gap[j] > 1e-3
+    tight = _with_bound(scenario.arm, j, upper=free.q[:, j].max() + 0.5 * gap[j])
+    refused = plan_goal(tight, q0, goal, **kwargs)
+    assert refused.method == Method.NONE
+    breach = _joint_limit(refused.fit_check)
+    assert refused.reason.startswith(f'c(t) not used, c = 0 instead: {breach.message}')
+    assert breach.subject == tight.joint_names[j] and 'upper limit' in breach.message
+    assert breach.value == pytest.approx(angles[:, :, j].max(), abs=1e-9)
 
 
 # --- online ---------------------------------------------------------------------------------
