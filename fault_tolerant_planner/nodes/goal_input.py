@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.errors import ConfigError, PlannerError
 from fault_tolerant_planner.core.goal_planning import ALL_HEALTHY, GoalPlan, plan_goal
-from fault_tolerant_planner.core.task_sequence import GoalRequest
+from fault_tolerant_planner.core.task_sequence import GoalRequest, TaskSequencer
 from geometry_msgs.msg import PointStamped
 from nav_msgs.msg import Path
 import numpy as np
@@ -163,3 +163,32 @@ def goal_planner(model: ArmModel, settings: GoalSettings, *, dt: float,
                          threshold=threshold, max_tip_speed=settings.max_tip_speed,
                          max_tip_accel=settings.max_tip_accel)
     return plan
+
+
+def goal_values(sequencer: TaskSequencer | None, settings: GoalSettings,
+                rejection: str) -> dict:
+    """
+    Return the status values of the goal: its plan (c(t) method, expected reduction), latency.
+
+    :param rejection: the last goal message rejected before planning, or ``''``.
+    """
+    values = {'lock_candidates': ','.join(settings.lock_candidates)}
+    if rejection:
+        values['goal_rejected'] = rejection
+    if sequencer is None or sequencer.goal is None:
+        return values
+    values['goal'] = sequencer.goal.label()
+    plan = sequencer.plan
+    if plan is not None:
+        names = sequencer.model.joint_names
+        values.update({'method': str(plan.method),
+                       'expected_reduction': plan.expected_reduction,
+                       'planning_time_s': plan.planning_time,
+                       'plan_reason': plan.reason,
+                       'covered_locks': [names[k] for k in plan.candidates],
+                       'planned_locked': [names[k] for k in plan.locked]})
+        if plan.path is not None:
+            values['goal_duration_s'] = plan.path.duration
+    if sequencer.latency_s is not None:
+        values['goal_latency_s'] = sequencer.latency_s
+    return values

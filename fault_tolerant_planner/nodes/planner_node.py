@@ -43,7 +43,7 @@ from fault_tolerant_planner.nodes.command_interface import (
 from fault_tolerant_planner.nodes.conversions import (
     diagnostics, joint_positions, joint_state, MessageError, point_stamped, status, task_time)
 from fault_tolerant_planner.nodes.goal_input import (
-    declare_goal_parameters, goal_of_path, goal_of_point, goal_planner, GoalError)
+    declare_goal_parameters, goal_of_path, goal_of_point, goal_planner, goal_values, GoalError)
 from fault_tolerant_planner.nodes.node_support import PackageNode, run_node
 from fault_tolerant_planner.nodes.qos import PROFILES
 from fault_tolerant_planner.paths import config_file
@@ -495,7 +495,7 @@ class PlannerNode(PackageNode):
         task = self.sequencer.task_name if self.sequencer is not None else ''
         values = {'state': self.state, 'task': task or self.task_name,
                   'reason': self.state_reason}
-        values.update(self._goal_values())
+        values.update(goal_values(self.sequencer, self.goal_settings, self.goal_rejection))
         if self.planner is None:
             values.update({'arm_source': self.arm_choice.label(), 'arm': arm_source.WAITING})
             return values
@@ -507,30 +507,6 @@ class PlannerNode(PackageNode):
             values.update({'mode': self.last.mode, 'task_time_s': self.last.time,
                            'c': self.last.c,
                            'locked_joints': [self.joint_names[k] for k in self.last.locked]})
-        return values
-
-    def _goal_values(self) -> dict:
-        """Return the goal, its plan (c(t) method, expected reduction, latency), rejections."""
-        values = {'lock_candidates': ','.join(self.goal_settings.lock_candidates)}
-        if self.goal_rejection:
-            values['goal_rejected'] = self.goal_rejection
-        sequencer = self.sequencer
-        if sequencer is None or sequencer.goal is None:
-            return values
-        values['goal'] = sequencer.goal.label()
-        plan = sequencer.plan
-        if plan is not None:
-            names = sequencer.model.joint_names
-            values.update({'method': str(plan.method),
-                           'expected_reduction': plan.expected_reduction,
-                           'planning_time_s': plan.planning_time,
-                           'plan_reason': plan.reason,
-                           'covered_locks': [names[k] for k in plan.candidates],
-                           'planned_locked': [names[k] for k in plan.locked]})
-            if plan.path is not None:
-                values['goal_duration_s'] = plan.path.duration
-        if sequencer.latency_s is not None:
-            values['goal_latency_s'] = sequencer.latency_s
         return values
 
     def publish_status(self) -> None:

@@ -1,7 +1,7 @@
 """Goals at run time on a real ROS graph: planner, simulated arm and fault monitor in-process."""
 
 from conftest import CONFIG
-from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from fault_tolerant_planner import topics
 from fault_tolerant_planner.core.kinematics import forward_kinematics
 from fault_tolerant_planner.nodes.fault_monitor_node import FaultMonitorNode
@@ -114,6 +114,14 @@ def test_goal_is_planned_reached_and_reported(graph, scenario_threshold):
     assert np.all(error <= scenario_threshold), error
     assert float(done['goal_latency_s']) < 0.5
     assert done['goal'] == moving['goal'] and done['method'] == 'direct'
+    # The same on diagnostics (once a second).
+    arrays = graph.listen(topics.DIAGNOSTICS.name, DiagnosticArray,
+                          PROFILES[topics.DIAGNOSTICS])
+    graph.spin_until(lambda: arrays, what='diagnostics')
+    diagnosed = values_of(arrays[-1].status[0])
+    assert diagnosed['state'] == 'done' and diagnosed['goal'] == done['goal']
+    assert diagnosed['method'] == 'direct'
+    assert diagnosed['expected_reduction'] == done['expected_reduction']
 
 
 def test_waypoints_are_visited_in_order_orientation_ignored(graph, scenario_threshold):
