@@ -174,7 +174,7 @@ def plan_goal(model: ArmModel, q: np.ndarray, goal: np.ndarray, *,
     zero_c = BernsteinCoefficient(weights=np.zeros(degree + 1), duration=path.duration)
     mark('path')
     zero_run = free_run(arm, path, q0, np.zeros(path.n_steps + 1), backend=backend)
-    problem = _task_problem(arm, path, zero_run, threshold, safety)
+    problem = _task_problem(arm, path, zero_run, threshold, safety, q0)
     mark('c0_run')
     if problem:
         return reject(problem, path, reduced)
@@ -271,10 +271,10 @@ def _out_of_reach(arm: ArmModel, points: np.ndarray) -> str:
 
 
 def _task_problem(arm: ArmModel, path: TaskPath, run: FreeRun, threshold: np.ndarray,
-                  safety: SafetySettings) -> str:
+                  safety: SafetySettings, q0: np.ndarray) -> str:
     """Return why the lock-free run with c = 0 is unusable (singular, a limit), or ``''``."""
     held = np.vstack([run.qd[0], np.zeros((1, arm.n_joints))])
-    check = check_run(arm, path, held, run.deviation[0], threshold)
+    check = check_run(arm, path, held, run.deviation[0], threshold, q0=q0)
     singular = [v for v in check.violations if v.check == 'singular']
     if singular:
         return f'singular on the way: {singular[0].message}'

@@ -149,7 +149,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     label = ('lock-free run' if lock_step is None else
              f'{args.lock} locked at t_f = {lock_step * path.dt:.2f} s')
     check = check_run(scenario.arm, path, run.qd, run.deviation, scenario.position_threshold,
-                      lock_step=switch_step, run=label)
+                      lock_step=switch_step, run=label, q0=scenario.start_configuration)
     write_trajectory_csv(args.csv, run)
     checks_file = Path(args.csv).with_suffix('.checks.json')
     checks_file.write_text(json.dumps(_checks_json(check), indent=2) + '\n', encoding='utf-8')
