@@ -20,6 +20,7 @@
     state_timeout_s: 0.5                             # s; hold zero without joint states
     autostart: false                                 # true: no call of planner/start needed
     wait_for_subscribers: 3        # joint_commands: the arm (or its driver), monitor, recorder
+    wait_for_recorder: true        # and the recorder has every per-tick topic
     frame_id: base
     arm_source: file                                 # file | parameter | topic
     command_interface: joint_state                   # joint_state | forward_velocity | both

@@ -106,6 +106,11 @@ class PlannerNode(PackageNode):
             'wait_for_subscribers', 0,
             'Start the task only once this many subscriptions of the command topics (summed)'
             ' have matched', integer_range=(0, 100))
+        self.wait_for_recorder = declare(
+            'wait_for_recorder', False,
+            'Start the task only once every topic published each tick (task time, desired '
+            'and actual position, c) has a matched subscription: a recorder records all of '
+            'the task')
         self.arm_choice = arm_source.declare_arm_parameters(self, "the scenario's arm file")
         self.commands = declare_command_parameters(self)
         self.ck_file, self.c_constant, self.feedback_gain = ck_file, c_constant, feedback_gain
@@ -385,7 +390,15 @@ class PlannerNode(PackageNode):
         return response
 
     def _matched(self) -> int:
-        """Return the subscriptions matched by the command publishers, summed."""
+        """
+        Return the subscriptions matched by the command publishers, summed.
+
+        With ``wait_for_recorder``, 0 while a topic published each tick has none: each
+        publisher matches a subscriber on its own, a little apart in time.
+        """
+        reports = (self.time_pub, self.desired_pub, self.actual_pub, self.c_pub)
+        if self.wait_for_recorder and any(p.get_subscription_count() == 0 for p in reports):
+            return 0
         return sum(pub.get_subscription_count() for pub in (self.command_pub, self.forward_pub)
                    if pub is not None)
 

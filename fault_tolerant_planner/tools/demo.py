@@ -121,7 +121,8 @@ def run_demo(options: DemoOptions) -> dict:
         processes['recorder_node'] = start_node('recorder_node', {'output': str(bag)},
                                                 out / 'logs')
         processes['planner_node'] = start_node(
-            'planner_node', {**planner_params, 'wait_for_subscribers': 3}, out / 'logs')
+            'planner_node', {**planner_params, 'wait_for_subscribers': 3,
+                             'wait_for_recorder': True}, out / 'logs')
         processes['fault_monitor_node'] = start_node(
             'fault_monitor_node', {'arm': str(scenario_arm_file(options.scenario))},
             out / 'logs')
