@@ -11,6 +11,7 @@ jump (``planner/velocity_jump``) and the task it hit.
 """
 
 import argparse
+import contextlib
 import json
 from pathlib import Path
 import sys
@@ -51,7 +52,8 @@ def run_task_demo(task_file: TaskFile, out: Path) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     (out / 'logs').mkdir(exist_ok=True)
     ck = out / 'coefficient.yaml'
-    _precompute(task_file.scenario, scenario.lock_joint, ck)
+    with contextlib.redirect_stdout(sys.stderr):      # stdout: the summary alone
+        _precompute(task_file.scenario, scenario.lock_joint, ck)
     planner_params = {'scenario': str(config_file(task_file.scenario)),
                       'coefficient_file': str(ck), 'feedback_gain': DEFAULT_GAIN,
                       'wait_for_subscribers': 3}

@@ -54,8 +54,8 @@ def test_task_demo_plans_a_goal_and_measures_its_lock_as_simulated(tmp_path):
          '--out', str(out), '--json'], capture_output=True, text=True, timeout=240,
         env=ros_child_env(unique_domain_id()))
     assert done.returncode == 0, done.stderr[-2000:]
-    result = json.loads((out / 'summary.json').read_text())
-    assert done.stdout.rstrip().endswith('}')              # the summary printed as JSON
+    result = json.loads(done.stdout)
+    assert result == json.loads((out / 'summary.json').read_text())
     assert set(result['exit_codes'].values()) == {0}
     goal, = result['goals']
     assert goal['states'][-2:] == ['moving', 'done'] and goal['method'] == 'direct'
