@@ -124,6 +124,7 @@ def test_goal_is_planned_reached_and_reported(graph, scenario_threshold):
     assert diagnosed['expected_reduction'] == done['expected_reduction']
 
 
+@pytest.mark.slow
 def test_waypoints_are_visited_in_order_orientation_ignored(graph, scenario_threshold):
     goals = GoalGraph(graph)
     tips = []
@@ -185,6 +186,7 @@ def test_goal_during_a_task_preempts_it_within_the_acceleration_limits(
     assert np.all(np.abs(goals.tip() - np.array(NEAR)) <= scenario_threshold)
 
 
+@pytest.mark.slow
 def test_lock_during_a_task_then_goals_on_the_reduced_arm_and_a_second_lock(
         graph, scenario_threshold):
     goals = GoalGraph(graph, monitor=True, lock_candidates=['joint_2', 'joint_6'])
