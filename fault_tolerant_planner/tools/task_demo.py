@@ -56,7 +56,7 @@ def run_task_demo(task_file: TaskFile, out: Path) -> dict:
         _precompute(task_file.scenario, scenario.lock_joint, ck)
     planner_params = {'scenario': str(config_file(task_file.scenario)),
                       'coefficient_file': str(ck), 'feedback_gain': DEFAULT_GAIN,
-                      'wait_for_subscribers': 3}
+                      'wait_for_subscribers': 3, 'wait_for_recorder': True}
     for key, value in task_file.planner.items():
         planner_params[key] = ('[' + ', '.join(f"'{v}'" for v in value) + ']'
                                if isinstance(value, list) else value)
