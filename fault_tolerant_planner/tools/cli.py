@@ -187,6 +187,10 @@ def run_demo(args: argparse.Namespace) -> int:
     """Run the closed loop with a lock, recorded to MCAP."""
     from datetime import datetime, timezone
 
+    if args.tasks is not None:
+        from fault_tolerant_planner.tools import task_demo
+        return task_demo.main(['--tasks', args.tasks] + (['--out', args.out] if args.out else [])
+                              + (['--json'] if args.json else []))
     from fault_tolerant_planner.tools.demo import DemoOptions, format_summary, run_demo
     if args.lock is not None and args.at is None:
         raise PlannerError('--lock needs --at T (s)')
@@ -265,6 +269,9 @@ def build_parser() -> argparse.ArgumentParser:
                       help='task-space feedback gain, 1/s (default 5; 0: open loop)')
     demo.add_argument('--unreported', action='store_true',
                       help='inject the lock into the arm only; the monitor must detect it')
+    demo.add_argument('--tasks', metavar='FILE',
+                      help='run a sequence of goals, paths and locks from a YAML file '
+                           '(config/tasks_two_locks.yaml) instead of one task')
     demo.add_argument('--json', action='store_true', help='print the summary as JSON')
     demo.set_defaults(run=run_demo)
     from fault_tolerant_planner.tools.review import add_parser as add_review_parser

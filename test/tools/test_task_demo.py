@@ -50,7 +50,7 @@ def test_task_demo_plans_a_goal_and_measures_its_lock_as_simulated(tmp_path):
         'tasks': [{'at': 12.5, 'goal': [9.0, 1.0, 3.0]}, {'at': 15.5, 'lock': 'joint_2'}]}))
     out = tmp_path / 'run'
     done = subprocess.run(
-        [sys.executable, '-m', 'fault_tolerant_planner.tools.task_demo', '--tasks', str(tasks),
+        [sys.executable, '-m', 'fault_tolerant_planner', 'demo', '--tasks', str(tasks),
          '--out', str(out), '--json'], capture_output=True, text=True, timeout=240,
         env=ros_child_env(unique_domain_id()))
     assert done.returncode == 0, done.stderr[-2000:]
