@@ -1,4 +1,5 @@
-"""``ftplanner demo``: the closed loop with a lock injected on a topic, recorded to MCAP.
+"""
+``ftplanner demo``: the closed loop with a lock injected on a topic, recorded to MCAP.
 
 Starts the recorder, planner, fault-monitor and simulated-arm nodes as separate processes (each
 in its own process group, through the same entry points as ``ros2 run``), waits until they see
@@ -17,9 +18,8 @@ import subprocess
 import sys
 import time
 
-import numpy as np
-
 from fault_tolerant_planner import topics
+import numpy as np
 
 HARDWARE_FAULT = 'hardware/fault'
 
@@ -40,7 +40,7 @@ class DemoOptions:
 
 
 def child_environment() -> dict:
-    """This process's environment for a child Python of any venv (see README)."""
+    """Return this process's environment for a child Python of any venv (see README)."""
     env = dict(os.environ)
     env.pop('_ROS_WHEELS_BOOTSTRAP_COMPLETE', None)
     return env
@@ -75,15 +75,14 @@ def stop(process: subprocess.Popen, timeout_s: float = 10.0) -> int:
 
 def run_demo(options: DemoOptions) -> dict:
     """Run the closed loop once; return the summary figures (see :func:`format_summary`)."""
+    from fault_tolerant_planner.core.scenario import load_scenario
+    from fault_tolerant_planner.nodes.qos import PROFILES
+    from fault_tolerant_planner.paths import config_file
     import rclpy
     from rclpy.node import Node
     from sensor_msgs.msg import TimeReference
     from std_msgs.msg import String
     from std_srvs.srv import Trigger
-
-    from fault_tolerant_planner.core.scenario import load_scenario
-    from fault_tolerant_planner.nodes.qos import PROFILES
-    from fault_tolerant_planner.paths import config_file
 
     scenario = load_scenario(config_file(options.scenario))
     if options.lock is not None:
@@ -159,7 +158,7 @@ def run_demo(options: DemoOptions) -> dict:
 
 
 def published_counts(log_dir: Path) -> dict[str, int]:
-    """Messages the nodes published (their ``counts_file`` at exit), summed per topic."""
+    """Return the messages the nodes published (their ``counts_file``), summed per topic."""
     totals: dict[str, int] = {}
     for counts in sorted(log_dir.glob('*.counts.json')):
         for topic, count in json.loads(counts.read_text()).items():
@@ -189,7 +188,7 @@ def _stop_all(node, processes: dict) -> dict:
 
 
 def scenario_arm_file(scenario_name: str) -> Path:
-    """The arm file a scenario file refers to."""
+    """Return the arm file a scenario file refers to."""
     from fault_tolerant_planner.core.config_fields import load_yaml_mapping
     from fault_tolerant_planner.paths import config_file
     path = config_file(scenario_name)
