@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from fault_tolerant_planner.core.arm_model import load_arm_model
+from fault_tolerant_planner.core.arm_file import load_arm_model
 from fault_tolerant_planner.core.scenario import load_scenario
 import numpy as np
 import pytest

@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from fault_tolerant_planner.core.arm_model import load_arm_model
+from fault_tolerant_planner.core.arm_file import load_arm_model
 import numpy as np
 
 DATA = Path(__file__).resolve().parent / 'data'

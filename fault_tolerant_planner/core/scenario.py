@@ -34,7 +34,8 @@ import hashlib
 import json
 from pathlib import Path
 
-from fault_tolerant_planner.core.arm_model import ArmModel, load_arm_model
+from fault_tolerant_planner.core.arm_file import load_arm_model
+from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.config_fields import (
     as_float, as_vector, load_yaml_mapping, require)
 from fault_tolerant_planner.core.errors import ConfigError, InfeasibleScenarioError

@@ -20,9 +20,11 @@ from dataclasses import dataclass
 from fault_tolerant_planner import topics
 from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.nodes.conversions import MessageError
+from fault_tolerant_planner.nodes.qos import PROFILES
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 JOINT_STATE, FORWARD_VELOCITY, BOTH = 'joint_state', 'forward_velocity', 'both'
@@ -107,6 +109,21 @@ def declare_command_parameters(node) -> CommandChoice:
     if len(set(joints)) != len(joints):
         raise ConfigError('parameter command_joints', f'repeats a joint: {list(joints)}')
     return CommandChoice(interface, topic, joints)
+
+
+def subscribe_commands(node, choice: CommandChoice, on_joint_state, on_forward) -> None:
+    """
+    Subscribe ``node`` to the commands its ``command_interface`` names.
+
+    ``joint_commands`` (JointState, to ``on_joint_state``) unless the choice is forward
+    velocity only, then the Float64MultiArray ``command_topic`` (to ``on_forward``).
+    """
+    if choice.joint_state:
+        node.create_subscription(JointState, topics.JOINT_COMMANDS.name, on_joint_state,
+                                 PROFILES[topics.JOINT_COMMANDS])
+    else:
+        node.create_subscription(Float64MultiArray, choice.topic, on_forward,
+                                 PROFILES[topics.FORWARD_COMMANDS])
 
 
 def forward_message(velocity: np.ndarray, order: np.ndarray) -> Float64MultiArray:

@@ -17,12 +17,12 @@ forward_velocity`` the Float64MultiArray of a ros2_control controller
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from fault_tolerant_planner import topics
-from fault_tolerant_planner.core.arm_model import load_arm_model
+from fault_tolerant_planner.core.arm_file import load_arm_model
 from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.lock_detector import LockDetector
 from fault_tolerant_planner.nodes import arm_source
 from fault_tolerant_planner.nodes.command_interface import (
-    declare_command_parameters, forward_velocity)
+    declare_command_parameters, forward_velocity, subscribe_commands)
 from fault_tolerant_planner.nodes.conversions import (
     diagnostics, joint_positions, joint_state, MessageError)
 from fault_tolerant_planner.nodes.node_support import PackageNode, run_node
@@ -96,13 +96,7 @@ class FaultMonitorNode(PackageNode):
                                  PROFILES[topics.JOINT_LOCK])
         self.create_subscription(JointState, topics.JOINT_STATES.name, self.on_state,
                                  PROFILES[topics.JOINT_STATES])
-        if self.commands.joint_state:
-            self.create_subscription(JointState, topics.JOINT_COMMANDS.name, self.on_command,
-                                     PROFILES[topics.JOINT_COMMANDS])
-        else:
-            self.create_subscription(Float64MultiArray, self.commands.topic,
-                                     self.on_forward_command,
-                                     PROFILES[topics.FORWARD_COMMANDS])
+        subscribe_commands(self, self.commands, self.on_command, self.on_forward_command)
         if self.arm_choice.source == arm_source.TOPIC:
             self.create_subscription(String, topics.ROBOT_DESCRIPTION.name,
                                      self.on_description, PROFILES[topics.ROBOT_DESCRIPTION])

@@ -17,7 +17,7 @@ from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.scenario import load_scenario
 from fault_tolerant_planner.nodes import arm_source
 from fault_tolerant_planner.nodes.command_interface import (
-    declare_command_parameters, forward_velocity)
+    declare_command_parameters, forward_velocity, subscribe_commands)
 from fault_tolerant_planner.nodes.conversions import (
     diagnostics, joint_positions, joint_state, MessageError)
 from fault_tolerant_planner.nodes.node_support import PackageNode, run_node
@@ -100,13 +100,7 @@ class SimArmNode(PackageNode):
         if self.arm_choice.source == arm_source.TOPIC:
             self.create_subscription(String, topics.ROBOT_DESCRIPTION.name,
                                      self.on_description, PROFILES[topics.ROBOT_DESCRIPTION])
-        if self.commands.joint_state:
-            self.create_subscription(JointState, topics.JOINT_COMMANDS.name, self.on_command,
-                                     PROFILES[topics.JOINT_COMMANDS])
-        else:
-            self.create_subscription(Float64MultiArray, self.commands.topic,
-                                     self.on_forward_command,
-                                     PROFILES[topics.FORWARD_COMMANDS])
+        subscribe_commands(self, self.commands, self.on_command, self.on_forward_command)
         self.create_subscription(String, topics.JOINT_LOCK.name, self.on_lock,
                                  PROFILES[topics.JOINT_LOCK])
         self.add_on_set_parameters_callback(self.on_set_parameters)

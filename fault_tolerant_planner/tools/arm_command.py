@@ -29,7 +29,8 @@ import json
 import math
 from pathlib import Path
 
-from fault_tolerant_planner.core.arm_model import ArmModel, load_arm_model
+from fault_tolerant_planner.core.arm_file import load_arm_model
+from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.kinematics import joint_frames, position_jacobian_from_frames
 from fault_tolerant_planner.core.manipulability import manipulability

@@ -196,10 +196,15 @@ def scenario_arm_file(scenario_name: str) -> Path:
 
 
 def _precompute(scenario: str, joint: str, out: Path) -> None:
-    from fault_tolerant_planner.tools.cli import main as cli_main
-    if cli_main(['precompute', '--scenario', scenario, '--joint', joint, '--out', str(out),
-                 '--quiet']) != 0:
-        raise RuntimeError('precompute failed')
+    """Write the verified c(t) file of ``joint`` for ``scenario`` to ``out`` (paper method)."""
+    from fault_tolerant_planner.core.scenario import load_scenario
+    from fault_tolerant_planner.paths import config_file
+    from fault_tolerant_planner.tools.pipeline import precompute, Status
+    result = precompute(load_scenario(config_file(scenario)), joint=joint, out=out)
+    if result.status is not Status.OK:
+        raise RuntimeError(f'precompute: {result.status.value}: {result.reason}')
+    print(f'c(t) ({result.method}) for {result.joint} written to {result.written}: '
+          f'{result.summary}', file=sys.stderr)
 
 
 def _start_task(node, client, timeout_s: float, processes: dict) -> None:

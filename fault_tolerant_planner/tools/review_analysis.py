@@ -12,7 +12,8 @@ from dataclasses import dataclass, field
 import math
 from pathlib import Path
 
-from fault_tolerant_planner.core.arm_model import ArmModel, load_arm_model
+from fault_tolerant_planner.core.arm_file import load_arm_model
+from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.kinematics import forward_kinematics, position_jacobian
 from fault_tolerant_planner.paths import config_file
 from fault_tolerant_planner.tools.joint_series import JointSeries

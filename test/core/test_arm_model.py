@@ -3,8 +3,8 @@
 import json
 
 from conftest import CONFIG
-from fault_tolerant_planner.core.arm_model import (
-    arm_model_from_dict, ArmModel, Convention, load_arm_model)
+from fault_tolerant_planner.core.arm_file import load_arm_model
+from fault_tolerant_planner.core.arm_model import arm_model_from_dict, ArmModel, Convention
 from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.kinematics import end_effector_pose, joint_frames
 import numpy as np

@@ -11,7 +11,8 @@ import traceback
 
 from conftest import REPO
 from fault_tolerant_planner.core import kinematics as kin
-from fault_tolerant_planner.core.arm_model import ArmModel, load_arm_model
+from fault_tolerant_planner.core.arm_file import load_arm_model
+from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.joint_lock import healthy_mask
 from fault_tolerant_planner.core.resolved_rate import (
     rate_terms, rate_terms_batch_last, rate_terms_single)

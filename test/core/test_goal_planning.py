@@ -306,7 +306,7 @@ def test_goal_without_motion_or_with_a_bad_duration_is_rejected_naming_it(scenar
 def test_urdf_arm_kernels_and_reduced_arm_agree_with_numpy():
     # The Panda from its URDF: joints about z_i of frame i, a tool offset after the last one.
     from conftest import CONFIG
-    from fault_tolerant_planner.core.arm_model import load_arm_model
+    from fault_tolerant_planner.core.arm_file import load_arm_model
     arm = load_arm_model(CONFIG / 'panda_arm.yaml')
     q = np.deg2rad([0.0, -45.0, 0.0, -135.0, 0.0, 90.0, 45.0])
     start = forward_kinematics(arm, q)

@@ -1,7 +1,7 @@
 """A scenario's overrides of the arm's limits and its start configuration by joint name."""
 
 from conftest import CONFIG
-from fault_tolerant_planner.core.arm_model import load_arm_model
+from fault_tolerant_planner.core.arm_file import load_arm_model
 from fault_tolerant_planner.core.errors import ConfigError, InfeasibleScenarioError
 from fault_tolerant_planner.core.scenario import scenario_from_dict
 from fault_tolerant_planner.core.trajectory import simulate

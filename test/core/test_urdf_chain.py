@@ -1,7 +1,7 @@
 """URDF arms: chain extraction, fixed joints, axes, limits, and one-line errors for bad input."""
 
 from fault_tolerant_planner.core import kinematics as kin
-from fault_tolerant_planner.core.arm_model import load_arm_model
+from fault_tolerant_planner.core.arm_file import load_arm_model
 from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.urdf_chain import arm_from_urdf_string, origin_transform
 import numpy as np

@@ -3,7 +3,8 @@
 import json
 
 from fault_tolerant_planner.core import kinematics as kin
-from fault_tolerant_planner.core.arm_model import ArmModel, load_arm_model
+from fault_tolerant_planner.core.arm_file import load_arm_model
+from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.manipulability import manipulability
 from fault_tolerant_planner.core.urdf_chain import (

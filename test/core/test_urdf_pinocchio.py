@@ -6,7 +6,7 @@ with its own algorithms, so agreement checks the chain extraction and the link f
 """
 
 from fault_tolerant_planner.core import kinematics as kin
-from fault_tolerant_planner.core.arm_model import load_arm_model
+from fault_tolerant_planner.core.arm_file import load_arm_model
 from fault_tolerant_planner.core.joint_lock import healthy_mask
 from fault_tolerant_planner.core.manipulability import (
     manipulability, manipulability_with_gradient)

@@ -7,7 +7,7 @@ import sys
 from conftest import CONFIG, ros_child_env, unique_domain_id
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from fault_tolerant_planner import topics
-from fault_tolerant_planner.core.arm_model import load_arm_model
+from fault_tolerant_planner.core.arm_file import load_arm_model
 from fault_tolerant_planner.core.kinematics import position_jacobian
 from fault_tolerant_planner.core.scenario import load_scenario
 from fault_tolerant_planner.nodes.fault_monitor_node import FaultMonitorNode
