@@ -20,6 +20,7 @@ from fault_tolerant_planner.tools.joint_series import JointSeries
 from fault_tolerant_planner.tools.log_reader import LoggedMessage, read_raw_log, stamp_ns
 from fault_tolerant_planner.tools.review_locks import (
     find_locks, Lock, measured_window, zero_after_switch)
+from fault_tolerant_planner.tools.review_tasks import find_tasks
 from fault_tolerant_planner.tools.review_topics import (  # noqa: F401 (re-exported)
     JointTopics, read_joint_topics, resolve_topic, ReviewError, ReviewOptions)
 from fault_tolerant_planner.tools.task_clock import task_clock, TaskClock
@@ -93,6 +94,7 @@ def review_log(log, options: ReviewOptions, *, name: str = '') -> Review:
         'joint_states': rate_figures(states.time_ns),
         'lock': rows[0]['lock'] if rows else None, 'jump': rows[0]['jump'] if rows else None,
         'locks': rows,
+        'tasks': find_tasks(planner['status'], clock.seconds),
         'deviation': _deviations(planner, states, model, clock, series),
         'limits': (limit_figures(model, commands, states, locks, dt)
                    if model is not None else None),

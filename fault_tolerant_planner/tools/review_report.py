@@ -45,7 +45,7 @@ def format_review(figures: dict) -> str:
     and jumps.
     """
     locks = figures.get('locks') or [{'lock': figures.get('lock'), 'jump': figures.get('jump')}]
-    parts = [_source_lines(figures)]
+    parts = [_source_lines(figures), _task_lines(figures.get('tasks') or [])]
     if len(locks) > 1:
         parts.append(_locks_table(locks))
     for number_, row in enumerate(locks, 1):
@@ -54,6 +54,23 @@ def format_review(figures: dict) -> str:
     parts += [_deviation_lines([('', figures)]), _rate_lines([('', figures)]),
               _limit_lines(figures.get('limits')), _note_lines(figures['notes'])]
     return '\n\n'.join(p for p in parts if p)
+
+
+def _task_lines(tasks: list[dict]) -> str:
+    """One row per task (``planner/status``): goal, c(t) method, reduction, outcome."""
+    if not tasks:
+        return ''
+    rows = [[str(k), task['task'] or '-', task['goal'] or '-', f'{task["started_s"]:.2f}',
+             '-' if task['ended_s'] is None else f'{task["ended_s"]:.2f}',
+             task['method'] or '-',
+             '-' if task['expected_reduction'] is None
+             else f'{100 * task["expected_reduction"]:.1f} %',
+             _ms(task['planning_time_s']), _ms(task['latency_s']),
+             task['outcome'] or 'running', task['reason'] or '']
+            for k, task in enumerate(tasks, 1)]
+    header = ['#', 'task', 'goal', 'start [s]', 'end [s]', 'c(t)', 'expected', 'planned',
+              'latency', 'outcome', 'reason']
+    return f'Tasks ({len(tasks)} in the log)\n' + format_table(header, rows, left=3)
 
 
 def _locks_table(locks: list[dict]) -> str:

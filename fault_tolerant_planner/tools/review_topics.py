@@ -28,7 +28,8 @@ NOT_STATES = tuple(t.name for t in (package.JOINT_COMMANDS, package.LOCKED_JOINT
 PLANNER_TOPICS = {'lock': package.JOINT_LOCK, 'locked': package.LOCKED_JOINTS,
                   'jump': package.VELOCITY_JUMP, 'desired': package.DESIRED_POSITION,
                   'actual': package.ACTUAL_POSITION, 'coefficient': package.COEFFICIENT,
-                  'task_time': package.TASK_TIME, 'diagnostics': package.DIAGNOSTICS}
+                  'task_time': package.TASK_TIME, 'diagnostics': package.DIAGNOSTICS,
+                  'status': package.STATUS}
 
 
 class ReviewError(PlannerError, ValueError):

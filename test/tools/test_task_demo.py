@@ -69,3 +69,15 @@ def test_task_demo_plans_a_goal_and_measures_its_lock_as_simulated(tmp_path):
                                                     rel=0.25)
     assert lock['simulated_jump_norm_rad_s'] < lock['c0_jump_norm_rad_s']
     assert (out / 'bag').is_dir()
+    # ftplanner review reads the same run back: the scenario's task, then the goal with its
+    # plan as the planner reported it, one row each.
+    review = subprocess.run(
+        [sys.executable, '-m', 'fault_tolerant_planner', 'review', str(out), '--json'],
+        capture_output=True, text=True, timeout=120, env=ros_child_env(unique_domain_id()))
+    assert review.returncode == 0, review.stderr[-2000:]
+    tasks = json.loads(review.stdout)['tasks']
+    assert [t['outcome'] for t in tasks] == ['done', 'done']
+    assert tasks[0]['goal'] is None and tasks[1]['goal'] == goal['goal']
+    assert tasks[1]['method'] == 'direct'
+    assert tasks[1]['expected_reduction'] == pytest.approx(goal['expected_reduction'])
+    assert tasks[0]['ended_s'] <= tasks[1]['started_s']
