@@ -12,6 +12,26 @@ REPO = Path(__file__).resolve().parent.parent
 CONFIG = REPO / 'config'
 
 
+def assert_same_tree(shipped, fresh, where: str) -> None:
+    """
+    Assert two parsed YAML files are the same: structure and text equal, numbers to 1e-9.
+
+    Relative 1e-9 (and 1e-15 absolute) because another BLAS may round differently.
+    """
+    if isinstance(shipped, dict):
+        assert isinstance(fresh, dict) and list(shipped) == list(fresh), where
+        for key in shipped:
+            assert_same_tree(shipped[key], fresh[key], f'{where}.{key}')
+    elif isinstance(shipped, list):
+        assert isinstance(fresh, list) and len(shipped) == len(fresh), where
+        for i, (a, b) in enumerate(zip(shipped, fresh)):
+            assert_same_tree(a, b, f'{where}[{i}]')
+    elif isinstance(shipped, float) and not isinstance(shipped, bool):
+        assert fresh == pytest.approx(shipped, rel=1e-9, abs=1e-15), where
+    else:
+        assert shipped == fresh, where
+
+
 @pytest.fixture(scope='session')
 def arm():
     """Return the SSRMS-type arm of Table 1."""

@@ -8,7 +8,7 @@ exact failure named, with its exit code and nothing written.
 
 from pathlib import Path
 
-from conftest import CONFIG
+from conftest import assert_same_tree, CONFIG
 from fault_tolerant_planner.core.coefficient_file import (
     load_coefficient_file, write_coefficient_file)
 from fault_tolerant_planner.core.errors import ConfigError, InfeasibleScenarioError
@@ -250,24 +250,8 @@ def test_shipped_coefficient_file_is_the_whole_regenerated_file(tmp_path, capsys
     fresh = tmp_path / 'ck.yaml'
     assert main(['precompute', '--scenario', str(CONFIG / 'scenario_4_3.yaml'), '--out',
                  str(fresh), '--quiet']) == 0
-    _assert_same(yaml.safe_load((CONFIG / 'ck_scenario_4_3_joint_2.yaml').read_text()),
-                 yaml.safe_load(fresh.read_text()), 'file')
-
-
-def _assert_same(shipped, fresh, where: str) -> None:
-    """Equal structure and text; numbers equal to 1e-9 relative (another BLAS may differ)."""
-    if isinstance(shipped, dict):
-        assert isinstance(fresh, dict) and list(shipped) == list(fresh), where
-        for key in shipped:
-            _assert_same(shipped[key], fresh[key], f'{where}.{key}')
-    elif isinstance(shipped, list):
-        assert isinstance(fresh, list) and len(shipped) == len(fresh), where
-        for i, (a, b) in enumerate(zip(shipped, fresh)):
-            _assert_same(a, b, f'{where}[{i}]')
-    elif isinstance(shipped, float) and not isinstance(shipped, bool):
-        assert fresh == pytest.approx(shipped, rel=1e-9, abs=1e-15), where
-    else:
-        assert shipped == fresh, where
+    shipped = yaml.safe_load((CONFIG / 'ck_scenario_4_3_joint_2.yaml').read_text())
+    assert_same_tree(shipped, yaml.safe_load(fresh.read_text()), 'file')
 
 
 def test_shrink_is_a_bisection_that_never_gives_up_silently():

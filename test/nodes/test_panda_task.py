@@ -4,7 +4,7 @@ import json
 import subprocess
 import sys
 
-from conftest import CONFIG, ros_child_env, unique_domain_id
+from conftest import assert_same_tree, CONFIG, ros_child_env, unique_domain_id
 from fault_tolerant_planner.core.coefficient_file import load_coefficient_file
 from fault_tolerant_planner.core.delayed_lock import simulate_loop
 from fault_tolerant_planner.core.scenario import load_scenario
@@ -18,27 +18,11 @@ CK = CONFIG / 'ck_scenario_panda_panda_joint4.yaml'
 JOINT = 'panda_joint4'
 
 
-def _assert_same(shipped, fresh, where: str) -> None:
-    """Equal structure and text; numbers equal to 1e-9 relative (another BLAS may differ)."""
-    if isinstance(shipped, dict):
-        assert isinstance(fresh, dict) and list(shipped) == list(fresh), where
-        for key in shipped:
-            _assert_same(shipped[key], fresh[key], f'{where}.{key}')
-    elif isinstance(shipped, list):
-        assert isinstance(fresh, list) and len(shipped) == len(fresh), where
-        for i, (a, b) in enumerate(zip(shipped, fresh)):
-            _assert_same(a, b, f'{where}[{i}]')
-    elif isinstance(shipped, float) and not isinstance(shipped, bool):
-        assert fresh == pytest.approx(shipped, rel=1e-9, abs=1e-15), where
-    else:
-        assert shipped == fresh, where
-
-
 def test_shipped_panda_coefficient_file_is_the_whole_regenerated_file(tmp_path):
     fresh = tmp_path / 'ck.yaml'
     assert main(['precompute', '--scenario', str(SCENARIO), '--joint', JOINT, '--method',
                  'direct', '--out', str(fresh), '--quiet']) == 0
-    _assert_same(yaml.safe_load(CK.read_text()), yaml.safe_load(fresh.read_text()), 'file')
+    assert_same_tree(yaml.safe_load(CK.read_text()), yaml.safe_load(fresh.read_text()), 'file')
     # It is made for this scenario and joint (fingerprints), and it reduces the mean jump.
     ck = load_coefficient_file(CK, scenario=load_scenario(SCENARIO), locked_joint=JOINT)
     assert not ck.no_gain
