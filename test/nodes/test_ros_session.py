@@ -189,7 +189,9 @@ def test_a_lock_during_a_stall_is_still_detected(tmp_path, watcher_factory):
     try:
         watcher.spin_until(lambda: watcher.task_time() >= 2.0, 60, 'task time 2 s', session)
         session.signal('planner_node', signal.SIGSTOP)
-        assert topic_pub_once('/hardware/fault', 'joint_2', session.env) == 0
+        # Both subscribers of the fault topic, the arm and the recorder (as ``-w 2``): with
+        # one, the message may reach the recorder alone.
+        assert topic_pub_once('/hardware/fault', 'joint_2', session.env, wait_matching=2) == 0
         time.sleep(0.6)
         session.signal('planner_node', signal.SIGCONT)
         watcher.spin_until(lambda: len(watcher.locked) > 1, 30, 'the detection', session)
