@@ -19,3 +19,7 @@ EXIT_NO_GAIN = 4
 
 EXIT_NOT_CONVERGED = 5
 """precompute: the direct method did not converge (nothing written)."""
+
+EXIT_NODE_FAILED = 6
+"""demo: a node of the run exited with an error; the summary is written, stderr names the node
+and its log."""

@@ -2,13 +2,20 @@
 What every node of the package shares: parameters, counted publishers, the main loop.
 
 The main loop follows the Jazzy idiom (``rclpy.init`` installs rclpy's own SIGINT/SIGTERM
-handling; a signal shuts the context down and the spin returns) with one addition: SIGINT and
-SIGTERM are blocked from the start of the executable (:mod:`fault_tolerant_planner.nodes.
-executables`) until the node and its executor exist, and again while the node is torn down.
-A signal that arrives while Python imports, while rclpy initialises or while the node is
-built then waits and is handled at the first moment the node can spin, so a node stopped at
-any moment exits 0 (nothing is ever shut down from inside a Python signal handler, which can
-run in the middle of any rclpy call).
+handling; a signal shuts the context down and the spin ends with ``ExternalShutdownException``)
+with two additions:
+
+- SIGINT and SIGTERM are blocked from the start of the executable (:mod:`fault_tolerant_
+  planner.nodes.executables`) until the node and its executor exist, and again while the node
+  is torn down. A signal that arrives while Python imports, while rclpy initialises or while
+  the node is built waits and is handled at the first moment the node can spin.
+- Python's own SIGINT handler (which rclpy's handler calls after it has shut the context
+  down) only notes the signal instead of raising ``KeyboardInterrupt``. Raised from inside a
+  call into rclpy's C++ layer (taking a message, converting it), a ``KeyboardInterrupt``
+  surfaces as ``RuntimeError: Unable to convert call argument '0' to Python object`` and the
+  node exits 1. The stop then comes only from rclpy's context shutdown, at a point where the
+  executor can end cleanly, so a node stopped at any moment exits 0. Nothing is shut down from
+  inside a Python signal handler, which can run in the middle of any rclpy call.
 """
 
 from collections import Counter
@@ -47,6 +54,26 @@ def unblock_stop_signals() -> None:
     signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
 
 
+class StopSignals:
+    """
+    Python's handler of SIGINT and SIGTERM in a node: it notes the signal and returns.
+
+    rclpy's own handler runs first and shuts the context down (the executor then ends with
+    ``ExternalShutdownException``); this one only keeps Python from raising
+    ``KeyboardInterrupt`` in the middle of an rclpy call, and tells :func:`run_node` that an
+    error raised while the context was going down belongs to the stop.
+    """
+
+    def __init__(self) -> None:
+        """Install the handler (before ``rclpy.init``, so rclpy's handler chains to it)."""
+        self.received: list[int] = []
+        for signum in STOP_SIGNALS:
+            signal.signal(signum, self._note)
+
+    def _note(self, signum, frame) -> None:
+        self.received.append(signum)
+
+
 class CountingPublisher:
     """
     A publisher that counts what it published (for the checks of a recording).
@@ -64,18 +91,13 @@ class CountingPublisher:
         """
         Publish and count (or skip, when nobody listens and ``when_subscribed``).
 
-        Stop signals are held from the publish to the count: rclpy passes SIGINT on to
-        Python, whose KeyboardInterrupt could otherwise fall between the two, and the counts
-        written at exit would miss a message the recording holds.
+        Nothing raises between the publish and the count (a stop signal raises nothing in a
+        node: :class:`StopSignals`), so the counts written at exit hold every message sent.
         """
         if self._when_subscribed and self._publisher.get_subscription_count() == 0:
             return
-        previous = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
-        try:
-            self._publisher.publish(msg)
-            self._counts[self._publisher.topic_name] += 1
-        finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+        self._publisher.publish(msg)
+        self._counts[self._publisher.topic_name] += 1
 
     def __getattr__(self, name):
         """Everything else is the wrapped publisher's."""
@@ -171,6 +193,7 @@ def run_node(factory: Callable[[], PackageNode], node_name: str,
         :meth:`~PackageNode.exit_code`.
     """
     block_stop_signals()
+    stop_signals = StopSignals()
     node = executor = None
     code = EXIT_OK
     try:
@@ -186,8 +209,10 @@ def run_node(factory: Callable[[], PackageNode], node_name: str,
         print(f'[{node_name}] cannot start: {exc}', file=sys.stderr, flush=True)
         code = EXIT_CONFIG
     except Exception as exc:  # noqa: B902 (rclpy raises RCLError when shut down mid-wait)
-        # A signal shut the context down while the executor built its wait set: a shutdown.
-        if rclpy.ok():
+        # A signal shut the context down while the executor built its wait set or took a
+        # message: a shutdown. (rclpy shuts the context down from a thread of its own, so
+        # rclpy.ok() may still be true when the error reaches here.)
+        if rclpy.ok() and not stop_signals.received:
             raise
         rclpy.logging.get_logger(node_name).debug(f'shutdown during a wait: {exc}')
     finally:

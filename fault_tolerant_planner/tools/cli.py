@@ -9,7 +9,8 @@ rad/s, m; c in rad^2/(m^3 s).
 
 Exit codes: 0 done; 2 a bad argument or file; 3 infeasible (no c(t) passes the checks of
 ``precompute``, or a scenario no c(t) can fix); 4 no gain (the c(t) does not beat c = 0);
-5 the direct method did not converge. Each failure is one line on stderr.
+5 the direct method did not converge; 6 a node of a ``demo`` run exited with an error (the
+summary is still written). Each failure is one line on stderr.
 """
 
 import argparse
@@ -191,7 +192,8 @@ def run_demo(args: argparse.Namespace) -> int:
         from fault_tolerant_planner.tools import task_demo
         return task_demo.main(['--tasks', args.tasks] + (['--out', args.out] if args.out else [])
                               + (['--json'] if args.json else []))
-    from fault_tolerant_planner.tools.demo import DemoOptions, format_summary, run_demo
+    from fault_tolerant_planner.tools.demo import (
+        DemoOptions, finish_run, format_summary, run_demo)
     if args.lock is not None and args.at is None:
         raise PlannerError('--lock needs --at T (s)')
     out = Path(args.out) if args.out else Path('runs') / (
@@ -202,9 +204,8 @@ def run_demo(args: argparse.Namespace) -> int:
                                   feedback_gain=args.feedback_gain,
                                   coefficient_file=(Path(args.coefficient_file)
                                                     if args.coefficient_file else None)))
-    (out / 'summary.json').write_text(json.dumps(result, indent=2))
-    print(json.dumps(result, indent=2) if args.json else format_summary(result))
-    return 0
+    return finish_run(result, out, json.dumps(result, indent=2) if args.json
+                      else format_summary(result))
 
 
 def build_parser() -> argparse.ArgumentParser:

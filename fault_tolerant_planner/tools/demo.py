@@ -19,6 +19,7 @@ import sys
 import time
 
 from fault_tolerant_planner import topics
+from fault_tolerant_planner.exit_codes import EXIT_NODE_FAILED, EXIT_OK
 import numpy as np
 
 HARDWARE_FAULT = 'hardware/fault'
@@ -155,6 +156,24 @@ def run_demo(options: DemoOptions) -> dict:
         published[f'/{fault_topic}'] = published.get(f'/{fault_topic}', 0) + 1
     result['published_counts'] = published
     return result
+
+
+def finish_run(result: dict, out: Path, text: str) -> int:
+    """
+    Write ``out/summary.json``, print ``text`` and return the run's exit code.
+
+    :param result: the run's summary, with ``exit_codes`` (by executable name).
+    :return: 0, or :data:`EXIT_NODE_FAILED` with one line on stderr naming each node that
+        exited with an error and its log (the summary is written either way).
+    """
+    (out / 'summary.json').write_text(json.dumps(result, indent=2))
+    print(text)
+    failed = [f'{name} exited {code} (log: {out / "logs" / f"{name}.log"})'
+              for name, code in result['exit_codes'].items() if code != 0]
+    if not failed:
+        return EXIT_OK
+    print('ftplanner demo: ' + '; '.join(failed), file=sys.stderr)
+    return EXIT_NODE_FAILED
 
 
 def published_counts(log_dir: Path) -> dict[str, int]:

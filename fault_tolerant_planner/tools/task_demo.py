@@ -21,8 +21,8 @@ from fault_tolerant_planner import topics
 from fault_tolerant_planner.core.errors import PlannerError
 from fault_tolerant_planner.core.task_sequence import GoalRequest
 from fault_tolerant_planner.tools.demo import (
-    _precompute, _recorder_ready, _start_task, _stop_all, _wait, published_counts,
-    scenario_arm_file, start_node)
+    _precompute, _recorder_ready, _start_task, _stop_all, _wait, finish_run,
+    published_counts, scenario_arm_file, start_node)
 from fault_tolerant_planner.tools.task_file import load_task_file, TaskFile
 import numpy as np
 
@@ -234,7 +234,12 @@ def format_tasks(result: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run ``--tasks FILE``; exit 0, or 2 with one line for a bad file or a failed run."""
+    """
+    Run ``--tasks FILE`` and return the exit code.
+
+    0 done; 2 with one line for a bad file or a run that could not go on; 6 (summary
+    written) when a node exited with an error.
+    """
     parser = argparse.ArgumentParser(prog='ftplanner demo', description=__doc__.split('\n')[1])
     parser.add_argument('--tasks', required=True, metavar='FILE', help='task file (YAML)')
     parser.add_argument('--out', help='output folder (default runs/tasks_<UTC time>)')
@@ -249,9 +254,8 @@ def main(argv: list[str] | None = None) -> int:
     except (PlannerError, RuntimeError, TimeoutError) as exc:
         print(f'ftplanner demo: {exc}', file=sys.stderr)
         return 2
-    (out / 'summary.json').write_text(json.dumps(result, indent=2))
-    print(json.dumps(result, indent=2) if args.json else format_tasks(result))
-    return 0
+    return finish_run(result, out, json.dumps(result, indent=2) if args.json
+                      else format_tasks(result))
 
 
 if __name__ == '__main__':

@@ -246,10 +246,13 @@ def test_control_loop_keeps_its_period_while_a_goal_is_planned(graph):
     stamps = np.array([c.header.stamp.sec + c.header.stamp.nanosec * 1e-9
                        for c in goals.commands[first - 20:]])
     gaps = np.diff(stamps)
-    # Ticks while held for the plan: as many as its duration has periods (one may be lost
-    # to the machine's load), none later than 1.5 periods.
+    # Ticks while held for the plan: as many as its duration has periods. A loop the plan
+    # blocked would show one gap as long as the plan (over 0.2 s); the machine's load may
+    # make one tick late (measured: 0.166 s once, with eight other ROS processes running),
+    # never more than one, and none by 0.2 s.
     held = [c for c in goals.commands[first:] if np.all(np.array(c.velocity) == 0.0)]
-    assert planning_s > 0.1
+    assert planning_s > 0.2
     assert len(held) >= int(planning_s / 0.05) - 1
-    assert np.sum(gaps > 1.5 * 0.05) == 0, gaps.max()
+    assert np.sum(gaps > 1.5 * 0.05) <= 1, gaps
+    assert gaps.max() < 0.2
     assert list(goals.commands[-1].name) == NAMES

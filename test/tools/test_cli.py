@@ -129,3 +129,29 @@ def test_readme_drift_figures_are_those_of_reproduce(reproduced):
             'at 10 s') in readme
     optimal = ', '.join(f'{d * 1e3:.2f}' for d in s42['max_position_deviation_m'])
     assert f'| 4.2 max deviation x, y, z with optimal c (mm) | {optimal} |' in readme
+
+
+@pytest.mark.parametrize('codes, failed', [
+    ({'planner_node': 0, 'fault_monitor_node': 1, 'sim_arm_node': 0, 'recorder_node': 0},
+     ['fault_monitor_node']),
+    ({'planner_node': 0, 'fault_monitor_node': 0, 'sim_arm_node': -11, 'recorder_node': 74},
+     ['sim_arm_node', 'recorder_node']),
+    ({'planner_node': 0, 'fault_monitor_node': 0, 'sim_arm_node': 0, 'recorder_node': 0}, [])])
+def test_demo_exits_6_naming_each_node_that_failed(codes, failed, tmp_path, capsys,
+                                                   monkeypatch):
+    from fault_tolerant_planner.exit_codes import EXIT_NODE_FAILED
+    from fault_tolerant_planner.tools import demo
+    out = tmp_path / 'run'
+
+    def run_demo(options):
+        options.out.mkdir(parents=True)
+        return {'bag': str(options.out / 'bag'), 'exit_codes': codes}
+    monkeypatch.setattr(demo, 'run_demo', run_demo)
+    code = main(['demo', '--out', str(out), '--json'])
+    err = capsys.readouterr().err
+    assert code == (EXIT_NODE_FAILED if failed else 0)
+    # The summary is written either way, with the codes, and stderr names each failed node.
+    assert json.loads((out / 'summary.json').read_text())['exit_codes'] == codes
+    for name in failed:
+        assert f'{name} exited {codes[name]} (log: {out / "logs" / name}.log)' in err
+    assert bool(err.strip()) == bool(failed)
