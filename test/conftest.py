@@ -12,22 +12,23 @@ REPO = Path(__file__).resolve().parent.parent
 CONFIG = REPO / 'config'
 
 
-def assert_same_tree(shipped, fresh, where: str) -> None:
+def assert_same_tree(shipped, fresh, where: str, *, rel: float = 1e-9) -> None:
     """
-    Assert two parsed YAML files are the same: structure and text equal, numbers to 1e-9.
+    Assert two parsed YAML files are the same: structure and text equal, numbers to ``rel``.
 
-    Relative 1e-9 (and 1e-15 absolute) because another BLAS may round differently.
+    Relative 1e-9 (and 1e-15 absolute) by default, because another BLAS or CPU may round
+    differently.
     """
     if isinstance(shipped, dict):
         assert isinstance(fresh, dict) and list(shipped) == list(fresh), where
         for key in shipped:
-            assert_same_tree(shipped[key], fresh[key], f'{where}.{key}')
+            assert_same_tree(shipped[key], fresh[key], f'{where}.{key}', rel=rel)
     elif isinstance(shipped, list):
         assert isinstance(fresh, list) and len(shipped) == len(fresh), where
         for i, (a, b) in enumerate(zip(shipped, fresh)):
-            assert_same_tree(a, b, f'{where}[{i}]')
+            assert_same_tree(a, b, f'{where}[{i}]', rel=rel)
     elif isinstance(shipped, float) and not isinstance(shipped, bool):
-        assert fresh == pytest.approx(shipped, rel=1e-9, abs=1e-15), where
+        assert fresh == pytest.approx(shipped, rel=rel, abs=1e-15), where
     else:
         assert shipped == fresh, where
 

@@ -131,5 +131,7 @@ def test_monitor_detects_an_unreported_lock(graph):
     graph.spin_until(lambda: len(locked) == 2, timeout_s=3, what='detection')
     delay_ticks = len(states) - before
     assert list(locked[-1].name) == ['joint_4']
-    # Five stuck states at 100 Hz, plus the transport of the fault and the locked set.
-    assert 5 <= delay_ticks <= 12
+    # Five stuck states at 100 Hz, plus the transport of the fault and the locked set, all
+    # in this one process's executor: 6 to 9 alone, 16 once in a full suite run (the bound
+    # says detection is by stuck samples, not by a timeout of a second or more).
+    assert 5 <= delay_ticks <= 25

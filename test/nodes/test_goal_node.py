@@ -117,8 +117,11 @@ def test_goal_is_planned_reached_and_reported(graph, scenario_threshold):
     # The same on diagnostics (once a second).
     arrays = graph.listen(topics.DIAGNOSTICS.name, DiagnosticArray,
                           PROFILES[topics.DIAGNOSTICS])
-    graph.spin_until(lambda: arrays, what='diagnostics')
-    diagnosed = values_of(arrays[-1].status[0])
+    # The arm reports on diagnostics too: the planner's status is the one named planner.
+    def planner_reports():
+        return [a.status[0] for a in arrays if a.status[0].name == 'planner']
+    graph.spin_until(planner_reports, what="the planner's diagnostics")
+    diagnosed = values_of(planner_reports()[-1])
     assert diagnosed['state'] == 'done' and diagnosed['goal'] == done['goal']
     assert diagnosed['method'] == 'direct'
     assert diagnosed['expected_reduction'] == done['expected_reduction']

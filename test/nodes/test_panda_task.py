@@ -7,6 +7,7 @@ import sys
 from conftest import assert_same_tree, CONFIG, ros_child_env, unique_domain_id
 from fault_tolerant_planner.core.coefficient_file import load_coefficient_file
 from fault_tolerant_planner.core.delayed_lock import simulate_loop
+from fault_tolerant_planner.core.direct_fit import SETTLED
 from fault_tolerant_planner.core.scenario import load_scenario
 from fault_tolerant_planner.tools.cli import main
 import numpy as np
@@ -22,7 +23,16 @@ def test_shipped_panda_coefficient_file_is_the_whole_regenerated_file(tmp_path):
     fresh = tmp_path / 'ck.yaml'
     assert main(['precompute', '--scenario', str(SCENARIO), '--joint', JOINT, '--method',
                  'direct', '--out', str(fresh), '--quiet']) == 0
-    assert_same_tree(yaml.safe_load(CK.read_text()), yaml.safe_load(fresh.read_text()), 'file')
+    shipped, regenerated = yaml.safe_load(CK.read_text()), yaml.safe_load(fresh.read_text())
+    # The direct method's b is defined to its stopping rule (||b_new - b|| <= SETTLED ||b||):
+    # on another CPU, rounding moves it by about 2e-5 of ||b|| (measured), its figures by
+    # 1e-7 and its mean jump by 1e-9. Everything else is the same to the letter.
+    b_shipped, b_fresh = (np.array(d['bernstein'].pop('weights'))
+                          for d in (shipped, regenerated))
+    assert np.linalg.norm(b_fresh - b_shipped) <= SETTLED * np.linalg.norm(b_shipped)
+    assert_same_tree(shipped, regenerated, 'file', rel=1e-6)
+    assert regenerated['verification'][JOINT]['avg_jump_after'] == pytest.approx(
+        shipped['verification'][JOINT]['avg_jump_after'], rel=1e-8)
     # It is made for this scenario and joint (fingerprints), and it reduces the mean jump.
     ck = load_coefficient_file(CK, scenario=load_scenario(SCENARIO), locked_joint=JOINT)
     assert not ck.no_gain
