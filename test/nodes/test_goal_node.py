@@ -118,6 +118,7 @@ def test_goal_is_planned_reached_and_reported(graph, scenario_threshold):
     arrays = graph.listen(topics.DIAGNOSTICS.name, DiagnosticArray,
                           PROFILES[topics.DIAGNOSTICS])
     # The arm reports on diagnostics too: the planner's status is the one named planner.
+
     def planner_reports():
         return [a.status[0] for a in arrays if a.status[0].name == 'planner']
     graph.spin_until(planner_reports, what="the planner's diagnostics")

@@ -155,7 +155,7 @@ def test_planner_warns_about_a_no_gain_file_and_waits_for_its_start(graph, tmp_p
         graph.spin_until(future.done, what='start response')
         return future.result()
     # The listener above is the one subscriber it waits for.
-    graph.spin_until(lambda: node.command_pub.get_subscription_count() >= 1, what='match')
+    graph.spin_until(lambda: node.outputs.command_pub.get_subscription_count() >= 1, what='match')
     assert call().success
     assert not call().success
     graph.spin_until(lambda: len(commands) > 3, what='commands after the start')
