@@ -108,16 +108,18 @@ def test_jump_agrees_with_raw_log_planner_and_simulate(name, demo_runs, capsys, 
     dt = figures['jump']['dt_s']
     assert dt == pytest.approx(0.05, rel=0.02)
     np.testing.assert_allclose(jump['commanded']['accel_rad_s2'], raw / dt, rtol=1e-12)
-    # The step-by-step model of the same lock: the norm and the large joints within 20 %.
+    # The step-by-step model of the same lock: the norm within 20 %, every joint within 20 %
+    # of the norm. The planner acts on joint states sampled up to a period of the arm late,
+    # so each component moves by a share of the norm (10 % at most in six loaded runs, 4 %
+    # for the norm): a bound relative to each component says nothing for the smaller ones
+    # (joint_1 at 0.3 of the norm was 23 % off once).
     predicted = simulated_jump(folder, switch, figures['lock']['lock_message_time_s'],
                                name == 'c0', tmp_path, summary)
     assert jump['commanded']['norm_rad_s'] == pytest.approx(np.linalg.norm(predicted),
                                                             rel=0.2)
     large = np.abs(predicted) >= 0.25 * np.linalg.norm(predicted)
     assert large[1] and large.sum() >= 2
-    np.testing.assert_allclose(commanded[large], predicted[large], rtol=0.2)
-    # Every joint, against 20 % of the jump's norm: the small components (1e-4 rad/s) move
-    # with the real-time jitter of the closed loop, so a relative bound says nothing there.
+    assert np.all(np.sign(commanded[large]) == np.sign(predicted[large]))
     assert np.all(np.abs(commanded - predicted) <= 0.2 * np.linalg.norm(predicted))
     # The sim arm integrates the commands: the measured jump is the commanded one, and
     # the locked joint's measured velocity goes from its last value to zero.
@@ -157,7 +159,19 @@ def test_demo_folder_and_joint_states_alone(demo_runs, capsys):
     np.testing.assert_array_equal(measured, figures['jump']['measured']['jump_rad_s'])
     norm = np.linalg.norm(commanded)
     assert np.linalg.norm(measured) == pytest.approx(norm, rel=0.2)
-    assert np.all(np.abs(measured - commanded) <= 0.2 * norm)
+    # The states carry the velocity the arm applied, so the measured jump is the difference of
+    # two commands it was sent: one before the switch (at the lock message) and one from the
+    # switch on. It differs from the commanded jump by the commands' own change over the
+    # ticks between (the switch delay, longer under load), so it is checked against those.
+    velocity = np.array([by_name(m, 'velocity', JOINTS)
+                         for _, m in decoded(folder / 'bag', '/joint_commands')])
+    switch, _ = raw_commanded_jump(folder / 'bag')
+    pairs = [(i, j) for i in range(switch) for j in range(switch, len(velocity))
+             if np.allclose(velocity[j] - velocity[i], measured, rtol=0, atol=1e-12)]
+    assert pairs, 'the measured jump is no difference of two sent commands'
+    before, after = pairs[0]
+    lock_index = switch - summary['switch_delay_ticks']
+    assert lock_index - 2 <= before < switch and switch <= after <= switch + 2, pairs
     assert summary['switch_tick'] == figures['lock']['switch_tick']
 
 

@@ -47,7 +47,10 @@ def test_task_demo_plans_a_goal_and_measures_its_lock_as_simulated(tmp_path):
         'scenario': 'scenario_4_3.yaml',
         'planner': {'lock_candidates': ['joint_2'], 'max_tip_speed': 0.3,
                     'max_tip_accel': 0.15},
-        'tasks': [{'at': 12.5, 'goal': [9.0, 1.0, 3.0]}, {'at': 15.5, 'lock': 'joint_2'}]}))
+        # The scenario's task takes 12 s of task time, which pauses while joint states are
+        # late: the goal comes 2 s after, so that it does not preempt that task under load
+        # (it did once at 12.5 s), and the lock 3 s into the goal's motion.
+        'tasks': [{'at': 14.0, 'goal': [9.0, 1.0, 3.0]}, {'at': 17.0, 'lock': 'joint_2'}]}))
     out = tmp_path / 'run'
     done = subprocess.run(
         [sys.executable, '-m', 'fault_tolerant_planner', 'demo', '--tasks', str(tasks),
