@@ -59,16 +59,41 @@ def configurations():
 
 # --- ROS graph helpers -------------------------------------------------------------------
 
-_DOMAIN = {'next': None}
+DOMAIN_BLOCK = 30
+"""ROS domain ids a test run cycles through (10..99 hold three such blocks)."""
+
+_DOMAIN: dict = {'block': None, 'lock': None, 'next': 0}
+
+
+def _claim_domain_block() -> int:
+    """
+    Return the first id of a block of domain ids no other test run on this machine holds.
+
+    Each run holds an ``flock`` on its block's file until it exits, so two suites run at once
+    (or a suite and a benchmark) never share a domain. Without a free block: by process id.
+    """
+    import fcntl
+    import os
+    import tempfile
+    for first in range(10, 100, DOMAIN_BLOCK):
+        stream = open(os.path.join(tempfile.gettempdir(),
+                                   f'fault_tolerant_planner_domains_{first}.lock'), 'w')
+        try:
+            fcntl.flock(stream, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            stream.close()
+            continue
+        _DOMAIN['lock'] = stream      # held for the life of this process
+        return first
+    return 10 + (os.getpid() % 9) * DOMAIN_BLOCK
 
 
 def unique_domain_id() -> int:
-    """Return a ROS domain id no other test of this run uses (10..99, spread by process id)."""
-    import os
-    if _DOMAIN['next'] is None:
-        _DOMAIN['next'] = 10 + (os.getpid() % 9) * 10
-    value = _DOMAIN['next']
-    _DOMAIN['next'] = 10 + (value - 9) % 90
+    """Return a ROS domain id no other test of this run, nor another run, uses at the moment."""
+    if _DOMAIN['block'] is None:
+        _DOMAIN['block'] = _claim_domain_block()
+    value = _DOMAIN['block'] + _DOMAIN['next'] % DOMAIN_BLOCK
+    _DOMAIN['next'] += 1
     return value
 
 

@@ -13,6 +13,7 @@ it (the wheels' re-exec happens once, in the CLI process).
 """
 
 from concurrent.futures import ThreadPoolExecutor
+import json
 import os
 from pathlib import Path
 import random
@@ -107,18 +108,29 @@ class Session:
 
 
 PUB_ONCE = textwrap.dedent("""
-    import sys, time
+    import importlib, json, sys, time
     import rclpy
-    from std_msgs.msg import String
-    topic, data, wait = sys.argv[1], sys.argv[2], int(sys.argv[3])
+    topic, type_name, wait = sys.argv[1], sys.argv[2], int(sys.argv[4])
+    package, _, name = type_name.split('/')
+    msg_type = getattr(importlib.import_module(package + '.msg'), name)
+
+    def fill(msg, values):
+        for key, value in values.items():
+            if isinstance(value, dict):
+                fill(getattr(msg, key), value)
+            else:
+                setattr(msg, key, value)
+        return msg
+
+    msg = fill(msg_type(), json.loads(sys.argv[3]))
     rclpy.init()
     node = rclpy.create_node('_ros2cli_pub_once')
-    publisher = node.create_publisher(String, topic, 10)
+    publisher = node.create_publisher(msg_type, topic, 10)
     deadline = time.monotonic() + 30
     while publisher.get_subscription_count() < wait and time.monotonic() < deadline:
         time.sleep(0.01)
     matched = publisher.get_subscription_count() >= wait
-    publisher.publish(String(data=data))
+    publisher.publish(msg)
     rclpy.spin_once(node, timeout_sec=0.1)
     node.destroy_node()
     rclpy.shutdown()
@@ -126,10 +138,21 @@ PUB_ONCE = textwrap.dedent("""
 """)
 
 
-def topic_pub_once(topic: str, data: str, env: dict, *, wait_matching: int = 1) -> int:
-    """``ros2 topic pub --once -w N topic std_msgs/msg/String "{data: ...}"``; exit code."""
-    return subprocess.run([sys.executable, '-c', PUB_ONCE, topic, data, str(wait_matching)],
-                          env=env, timeout=60).returncode
+def topic_pub_once(topic: str, type_name: str, fields: dict, env: dict, *,
+                   wait_matching: int = 1) -> int:
+    """
+    ``ros2 topic pub --once -w N TOPIC TYPE "{fields}"``; return its exit code.
+
+    A process with a publisher of the CLI's default QoS (reliable, volatile, depth 10) waits
+    for ``wait_matching`` subscriptions, publishes once, stays 0.1 s (``--keep-alive``) and
+    exits; 1 when fewer matched within 30 s.
+
+    :param type_name: e.g. ``std_msgs/msg/String``.
+    :param fields: the message's fields, nested as the YAML the CLI takes.
+    """
+    return subprocess.run([sys.executable, '-c', PUB_ONCE, topic, type_name,
+                           json.dumps(fields), str(wait_matching)], env=env,
+                          timeout=60).returncode
 
 
 def bag_counts(bag) -> dict[str, int]:

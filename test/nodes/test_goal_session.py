@@ -1,8 +1,5 @@
 """The README's goal line on the nodes as ``ros2 launch`` starts them: published once, recorded."""
 
-import subprocess
-import sys
-import textwrap
 import time
 
 from conftest import unique_domain_id
@@ -17,37 +14,16 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
-from session_support import bag_counts, CONFIG, Session
+from session_support import bag_counts, CONFIG, Session, topic_pub_once
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
-# ros2 topic pub --once -w 2 /planner/goal geometry_msgs/msg/PointStamped "{...}": a process
-# with a publisher of the default QoS (reliable, volatile, depth 10) that waits for two
-# subscriptions (the planner and the recorder), publishes once, stays 0.1 s and exits.
-PUB_GOAL_ONCE = textwrap.dedent("""
-    import sys, time
-    import rclpy
-    from geometry_msgs.msg import PointStamped
-    topic, frame, wait = sys.argv[1], sys.argv[2], int(sys.argv[3])
-    rclpy.init()
-    node = rclpy.create_node('_ros2cli_pub_once')
-    publisher = node.create_publisher(PointStamped, topic, 10)
-    deadline = time.monotonic() + 30
-    while publisher.get_subscription_count() < wait and time.monotonic() < deadline:
-        time.sleep(0.01)
-    msg = PointStamped()
-    msg.header.frame_id = frame
-    msg.point.x, msg.point.y, msg.point.z = (float(v) for v in sys.argv[4:7])
-    publisher.publish(msg)
-    rclpy.spin_once(node, timeout_sec=0.1)
-    node.destroy_node()
-    rclpy.shutdown()
-""")
-
 
 def pub_goal_once(point, frame, env) -> int:
-    return subprocess.run([sys.executable, '-c', PUB_GOAL_ONCE, '/' + topics.GOAL.name, frame,
-                           '2', *(str(v) for v in point)], env=env, timeout=60).returncode
+    """``ros2 topic pub --once -w 2 /planner/goal ...``: the planner and the recorder hear it."""
+    return topic_pub_once('/' + topics.GOAL.name, 'geometry_msgs/msg/PointStamped', {
+        'header': {'frame_id': frame},
+        'point': dict(zip('xyz', (float(v) for v in point)))}, env, wait_matching=2)
 
 
 def test_a_goal_published_once_is_planned_reached_and_recorded(tmp_path):

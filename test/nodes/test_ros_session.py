@@ -109,8 +109,8 @@ def test_a_launch_under_a_namespace_records_the_task_and_a_lock_published_once(
         again = watcher.start_task(session)
         assert not again.success and 'already running' in again.message
         watcher.spin_until(lambda: watcher.task_time() >= 3.0, 60, 'task time 3 s', session)
-        assert topic_pub_once('/arm1/fault/joint_lock', 'joint_2', session.env,
-                              wait_matching=3) == 0
+        assert topic_pub_once('/arm1/fault/joint_lock', 'std_msgs/msg/String',
+                              {'data': 'joint_2'}, session.env, wait_matching=3) == 0
         watcher.spin_until(lambda: watcher.state() == 'done', 60, 'the end of the task',
                            session)
     finally:
@@ -191,7 +191,8 @@ def test_a_lock_during_a_stall_is_still_detected(tmp_path, watcher_factory):
         session.signal('planner_node', signal.SIGSTOP)
         # Both subscribers of the fault topic, the arm and the recorder (as ``-w 2``): with
         # one, the message may reach the recorder alone.
-        assert topic_pub_once('/hardware/fault', 'joint_2', session.env, wait_matching=2) == 0
+        assert topic_pub_once('/hardware/fault', 'std_msgs/msg/String', {'data': 'joint_2'},
+                              session.env, wait_matching=2) == 0
         time.sleep(0.6)
         session.signal('planner_node', signal.SIGCONT)
         watcher.spin_until(lambda: len(watcher.locked) > 1, 30, 'the detection', session)
