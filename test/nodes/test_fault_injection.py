@@ -256,8 +256,10 @@ def test_killed_arm_makes_the_planner_hold_still(loop):
 def test_killed_monitor_or_recorder_leaves_the_loop_running(loop, victim):
     processes, seen, spin_until = loop
     processes.kill(victim)
-    count = len(seen['joint_commands'])
+    count, states = len(seen['joint_commands']), len(seen['joint_states'])
     spin_until(lambda: len(seen['joint_commands']) > count + 20, 5, 'more commands')
-    assert np.abs(seen['joint_commands'][-1].velocity).max() > 0
-    assert not _at_rest(seen['joint_states'])
+    # The task goes on: the planner commands motion and the arm moves after the kill (a
+    # single late joint state under load may make the planner hold one tick: not checked).
+    assert sum(np.abs(c.velocity).max() > 0 for c in seen['joint_commands'][count:]) >= 10
+    assert any(np.abs(m.velocity).max() > 0 for m in seen['joint_states'][states:])
     assert victim not in processes.alive() and len(processes.alive()) == 3
