@@ -21,7 +21,7 @@ from fault_tolerant_planner.core.path import TaskPath
 from fault_tolerant_planner.core.rate_kernel import (
     free_runs, HAVE_NUMBA, lock_commands, locked_sweep)
 from fault_tolerant_planner.core.resolved_rate import rate_terms
-from fault_tolerant_planner.core.simulation import healthy_runs, locked_runs
+from fault_tolerant_planner.core.simulation import healthy_runs, HealthyRuns, locked_runs
 from fault_tolerant_planner.core.sweep import SweepResult
 import numpy as np
 
@@ -30,20 +30,14 @@ DEFAULT_BACKEND = 'numba' if HAVE_NUMBA else 'numpy'
 
 
 @dataclass(frozen=True)
-class FreeRun:
+class FreeRun(HealthyRuns):
     """
-    B lock-free runs of the whole task.
+    B lock-free runs of the whole task (:class:`~.simulation.HealthyRuns`) with their c.
 
     :ivar c: c(t_s) per run, shape (B, N + 1), rad^2/(m^3 s); column N is 0.
-    :ivar q: q_s, shape (B, N + 1, n), rad.
-    :ivar qd: qd_s, shape (B, N + 1, n), rad/s; qd_0 = 0.
-    :ivar deviation: p_e(q_s) - x_d(t_s), shape (B, N + 1, 3), m (eq. 11).
     """
 
     c: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    deviation: np.ndarray
 
     def row(self, b: int) -> 'FreeRun':
         """Return run ``b`` alone, as a batch of one."""
