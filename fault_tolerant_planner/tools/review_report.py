@@ -124,6 +124,10 @@ def _lock_lines(lock: dict | None, title: str = 'Lock') -> str:
     latency = (f'  latency: lock message -> locked set '
                f'{_ms(lock["latency_lock_to_locked_joints_s"])}, -> switch '
                f'{_ms(lock["latency_lock_to_switch_s"])} (log times)')
+    if any(value is not None and value < 0 for value in (
+            lock['latency_lock_to_locked_joints_s'], lock['latency_lock_to_switch_s'])):
+        latency += ('\n  (negative: the recorder received the lock message after the planner '
+                    'reacted to it; log times are receive times, each topic on its own)')
     return (title + '\n' + format_table(['event', 'what', 't [s]'], rows, left=2) + '\n'
             + latency)
 

@@ -190,7 +190,10 @@ def test_lock_latency_and_angle(demo_runs, capsys):
     assert lock['lock_angle_rad'] == {'joint_2': locked.position[0]}
     assert lock['latency_lock_to_locked_joints_s'] == pytest.approx((locked_ns - lock_ns) * 1e-9)
     assert lock['latency_lock_to_switch_s'] == pytest.approx((switch_log_ns - lock_ns) * 1e-9)
-    assert 0 < lock['latency_lock_to_locked_joints_s'] < lock['latency_lock_to_switch_s'] < 0.5
+    # Log times are the recorder's receive times, each topic on its own: the locked set may
+    # come in before the lock message that caused it (-21 ms seen once under ros2 launch).
+    assert -0.05 < lock['latency_lock_to_locked_joints_s'] < lock['latency_lock_to_switch_s']
+    assert lock['latency_lock_to_switch_s'] < 0.5
     tick, task_time = raw_task_time(folder / 'bag', index)
     assert (lock['switch_tick'], lock['switch_time_s']) == (tick, pytest.approx(task_time))
     # Times of other events count from task time 0: median of stamp - task time.
@@ -449,3 +452,14 @@ def test_exit_code_of_the_command(tmp_path):
                           env=ros_child_env(unique_domain_id()), timeout=60)
     assert done.returncode == 2 and done.stdout == ''
     assert len(done.stderr.strip().splitlines()) == 1 and 'not an MCAP file' in done.stderr
+
+
+def test_a_negative_latency_is_explained():
+    from fault_tolerant_planner.tools.review_report import _lock_lines
+    lock = {'lock_angle_rad': {'joint_2': 0.5}, 'locked_joints_time_s': 6.01,
+            'lock_message_joint': 'joint_2', 'lock_message_time_s': 6.03, 'switch_tick': 121,
+            'switch_time_s': 6.05, 'latency_lock_to_locked_joints_s': -0.021,
+            'latency_lock_to_switch_s': 0.02}
+    assert 'negative: the recorder received the lock message after' in _lock_lines(lock)
+    lock['latency_lock_to_locked_joints_s'] = 0.004
+    assert 'negative' not in _lock_lines(lock)
