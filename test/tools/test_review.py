@@ -32,11 +32,20 @@ def review_json(argv: list[str], capsys) -> dict:
     return json.loads(out)
 
 
+def raw_commanded_velocities(bag) -> np.ndarray:
+    """Return the recorded commands' velocities, shape (commands, 7), rad/s."""
+    return np.array([by_name(m, 'velocity', JOINTS) for _, m in decoded(bag, '/joint_commands')])
+
+
+def raw_switch(velocity: np.ndarray) -> int:
+    """Return the switch index of the raw command velocities: joint_2 zero from there on."""
+    return int(np.flatnonzero(velocity[:, 1] != 0.0)[-1] + 1)
+
+
 def raw_commanded_jump(bag) -> tuple[int, np.ndarray]:
-    """Switch index and jump from the raw commands: joint_2 zero from there on."""
-    commands = [m for _, m in decoded(bag, '/joint_commands')]
-    velocity = np.array([by_name(m, 'velocity', JOINTS) for m in commands])
-    switch = int(np.flatnonzero(velocity[:, 1] != 0.0)[-1] + 1)
+    """Switch index and jump from the raw commands."""
+    velocity = raw_commanded_velocities(bag)
+    switch = raw_switch(velocity)
     return switch, velocity[switch] - velocity[switch - 1]
 
 
@@ -163,9 +172,8 @@ def test_demo_folder_and_joint_states_alone(demo_runs, capsys):
     # two commands it was sent: one before the switch (at the lock message) and one from the
     # switch on. It differs from the commanded jump by the commands' own change over the
     # ticks between (the switch delay, longer under load), so it is checked against those.
-    velocity = np.array([by_name(m, 'velocity', JOINTS)
-                         for _, m in decoded(folder / 'bag', '/joint_commands')])
-    switch, _ = raw_commanded_jump(folder / 'bag')
+    velocity = raw_commanded_velocities(folder / 'bag')
+    switch = raw_switch(velocity)
     pairs = [(i, j) for i in range(switch) for j in range(switch, len(velocity))
              if np.allclose(velocity[j] - velocity[i], measured, rtol=0, atol=1e-12)]
     assert pairs, 'the measured jump is no difference of two sent commands'
