@@ -9,7 +9,8 @@ For four tasks, all from the Section 4.3 start configuration, it times
   (Gauss-Newton on the jumps over the compiled kernels of ``core.rate_kernel``) and its
   verification (``verification.check_coefficient`` on the sweeps of every lock step, as
   precompute checks it), the first call in the process and the median and best of repeats,
-  and once with the numpy backend (the same algorithm on the package's numpy functions);
+  and once "before": on the batched numpy rate law the package used before its compiled
+  kernels became the one implementation (``bench/numpy_rate_law.py``, swapped in);
 
 and prints the mean-jump reduction each gives against c = 0 over every lock step. The tasks:
 the 4.3 path (target (9.6, 0, 3) m, T = 12 s, t_a = 2 s, joint_2); another target
@@ -19,8 +20,8 @@ lock of joint_6 (precompute gets the reduced arm as its scenario's arm). The tar
 12 s path is 200 ms. Last, the kernels' compile time (an empty numba cache) and their load
 time from the cache, each in a fresh process.
 
-Usage: ``python bench/bench_goal_planning.py [--quick]`` (quick: the 4.3 path only, no
-repeats, no compile measurement).
+Usage: ``python bench/bench_goal_planning.py [--quick]`` (quick: the same code path on the
+4.3 path only, one repeat, no compile measurement).
 """
 
 import argparse
@@ -44,11 +45,12 @@ from fault_tolerant_planner.core.scenario import load_scenario  # noqa: E402
 from fault_tolerant_planner.core.trajectory import simulate  # noqa: E402
 from fault_tolerant_planner.tools.pipeline import precompute  # noqa: E402
 import numpy as np  # noqa: E402
+import numpy_rate_law  # noqa: E402
 
 SCENARIO = ROOT / 'config' / 'scenario_4_3.yaml'
 TARGET_MS = 200.0
 HEADER = ('task', 'T (s)', 'precompute paper', 'precompute direct', 'goal: first',
-          'goal: median (best)', 'goal reduction', f'<= {TARGET_MS:.0f} ms?', 'goal, numpy')
+          'goal: median (best)', 'goal reduction', f'<= {TARGET_MS:.0f} ms?', 'goal, before (numpy)')
 
 
 def tasks(quick: bool) -> list[dict]:
@@ -58,15 +60,15 @@ def tasks(quick: bool) -> list[dict]:
     base = {'scenario': sc, 'q': q0, 'locked': (), 'joint': 'joint_2', 'target':
             sc.target_position, 'duration': 12.0, 'blend': 2.0}
     rows = [dict(base, name='4.3 path, joint_2')]
-    if quick:
-        return rows
     rows.append(dict(base, name='target (9.0, 1.0, 3.0), joint_2',
                      target=np.array([9.0, 1.0, 3.0])))
+    if quick:
+        return rows
     rows.append(dict(base, name='4.3 target in 16 s, joint_2', duration=16.0, blend=3.0))
     # The 4.3 task with joint_2 locked at 6 s, then a goal from where it ended.
     first = plan_goal(sc.arm, q0, sc.target_position, lock_candidates=1, duration=12.0,
                       blend=2.0)
-    run = simulate(sc.arm, first.path, q0, first.coefficient(first.path.times), locked=(1,),
+    run = simulate(sc.arm, first.path, q0, first.c_of_t(first.path.times), locked=(1,),
                    lock_step=120)
     rows.append(dict(base, name='after joint_2 locked: (9.0, 2.0, 4.0), joint_6',
                      q=run.q[-1], locked=(1,), joint='joint_6',
@@ -95,8 +97,7 @@ def time_precompute(scenario, method: str) -> tuple[float, str]:
     return elapsed, result.status.value
 
 
-def time_goal(task: dict, repeat: int, backend: str = 'numba'
-              ) -> tuple[float, list[float], object]:
+def time_goal(task: dict, repeat: int) -> tuple[float, list[float], object]:
     """Return the first call's time (s), the repeats' times (s) and the last plan."""
     sc = task['scenario']
     k = sc.arm.joint_index(task['joint'])
@@ -104,7 +105,7 @@ def time_goal(task: dict, repeat: int, backend: str = 'numba'
     def call():
         return plan_goal(sc.arm, task['q'], task['target'], locked=task['locked'],
                          lock_candidates=k, duration=task['duration'], blend=task['blend'],
-                         threshold=sc.position_threshold, backend=backend)
+                         threshold=sc.position_threshold)
 
     start = time.perf_counter()
     plan = call()
@@ -136,7 +137,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--quick', action='store_true', help='the 4.3 path only, no repeats')
     args = parser.parse_args()
-    repeat = 0 if args.quick else 5
+    repeat = 1 if args.quick else 5
     loaded = warm_up()
     rows, notes = [], []
     for task in tasks(args.quick):
@@ -145,7 +146,8 @@ def main() -> int:
         direct = time_precompute(scenario, 'direct')
         first, times, plan = time_goal(task, repeat)
         median = statistics.median(times)
-        numpy_time = time_goal(task, 0, 'numpy')[0]
+        with numpy_rate_law.swapped_in():
+            numpy_time = time_goal(task, 0)[0]
         reduction = (f'{plan.expected_reduction:.1%}' if plan.method == 'direct'
                      else f'c = 0 ({plan.reason})' if plan.success else 'rejected')
         rows.append((task['name'], f'{plan.path.duration:.0f}',

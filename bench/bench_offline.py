@@ -1,7 +1,10 @@
 """
-Offline benchmarks: the batched core against straightforward per-run code, in one process.
+Offline benchmarks: the compiled core against its numpy predecessor and per-run code.
 
-Three figures, each next to a baseline measured here so that the ratio is visible:
+Three figures, each next to two references measured in the same process: "before", the same
+call on the batched numpy rate law the package used before its compiled kernels became the
+one implementation (``bench/numpy_rate_law.py``, swapped into the package's modules), and a
+straightforward baseline:
 
 1. Section 4.3 sampling: the optimal c at 40 failure times over the scenario's c grid with
    feasibility checked (``sample_optimal_c`` as in ``tools.pipeline.unknown_lock``). Baseline:
@@ -10,9 +13,10 @@ Three figures, each next to a baseline measured here so that the ratio is visibl
 2. Section 4.4 sweep: ``sweep.lock_sweep`` with a lock at each of the 240 control steps.
    Baseline: one ``simulate`` per lock step (all of them, or a subset extrapolated).
 3. One planner tick: ``resolved_rate.rate_terms`` at a single configuration, as the planner
-   calls it (the plain-numpy single-configuration path, ``rate_terms_single``), all joints
-   healthy and with joint 2 locked; also its first call on a new model, which builds the
-   model's cached constants (there is no code generation or compilation). Baseline: explicit
+   calls it (the compiled kernel; "before": the plain-numpy single-configuration path), all
+   joints healthy and with joint 2 locked; also its first call on a new model, which builds
+   the model's cached constants (the kernels are compiled or loaded once per process by
+   ``rate_kernel.warm_up``, timed as well). Baseline: explicit
    4 x 4 forward kinematics, ``numpy.linalg.pinv`` and the gradient from the n x n Jacobian
    derivative.
 
@@ -33,6 +37,7 @@ if str(ROOT) not in sys.path:
 
 from fault_tolerant_planner.core import kinematics  # noqa: E402
 from fault_tolerant_planner.core.joint_lock import healthy_mask  # noqa: E402
+from fault_tolerant_planner.core.rate_kernel import warm_up  # noqa: E402
 from fault_tolerant_planner.core.manipulability import (  # noqa: E402
     manipulability_with_gradient)
 from fault_tolerant_planner.core.resolved_rate import rate_terms  # noqa: E402
@@ -42,9 +47,10 @@ from fault_tolerant_planner.core.scenario import load_scenario  # noqa: E402
 from fault_tolerant_planner.core.sweep import lock_sweep  # noqa: E402
 from fault_tolerant_planner.core.trajectory import check_limits, simulate  # noqa: E402
 import numpy as np  # noqa: E402
+import numpy_rate_law  # noqa: E402
 
 SCENARIO = ROOT / 'config' / 'scenario_4_3.yaml'
-HEADER = ('task', 'ours', 'baseline', 'ratio', 'target', 'met?')
+HEADER = ('task', 'ours', 'before (numpy)', 'baseline', 'ratio', 'target', 'met?')
 
 
 def best_of(function, repeat: int) -> float:
@@ -78,8 +84,16 @@ def baseline_pair(scenario, path, locked, lock_step: int, c: float) -> bool:
                 and (run.max_deviation <= scenario.position_threshold).all())
 
 
-def bench_sampling(scenario, quick: bool) -> tuple[float, float, str]:
-    """Batched sampling time, extrapolated baseline time (s) and the baseline's label."""
+def with_before(function, repeat: int) -> tuple[float, float]:
+    """Best time of ``function`` (s), and the same on the numpy rate law swapped in."""
+    ours = best_of(function, repeat)
+    with numpy_rate_law.swapped_in():
+        before = best_of(function, repeat)
+    return ours, before
+
+
+def bench_sampling(scenario, quick: bool) -> tuple[float, float, float, str]:
+    """Sampling time, its time before, the extrapolated baseline time (s) and its label."""
     path = scenario.path()
     locked = (scenario.lock_index,)
     steps = sample_lock_steps(path.n_steps, scenario.sampling.failure_times)
@@ -89,7 +103,7 @@ def bench_sampling(scenario, quick: bool) -> tuple[float, float, str]:
         sample_optimal_c(scenario.arm, path, scenario.start_configuration, locked, steps, grid,
                          scenario.position_threshold)
 
-    ours_time = best_of(ours, 1 if quick else 3)
+    ours_time, before = with_before(ours, 1 if quick else 3)
     runs = 4 if quick else 24
     rng = np.random.default_rng(43)
     pairs = [(int(rng.choice(steps)), float(rng.choice(grid))) for _ in range(runs)]
@@ -97,11 +111,11 @@ def bench_sampling(scenario, quick: bool) -> tuple[float, float, str]:
     times = per_call(lambda f, c: baseline_pair(scenario, path, locked, f, c), pairs)
     total = len(steps) * len(grid)
     label = f'per-run loop, extrapolated from {runs} runs to {len(steps)} x {len(grid)}'
-    return ours_time, float(times.mean() * total), label
+    return ours_time, before, float(times.mean() * total), label
 
 
-def bench_sweep(scenario, quick: bool) -> tuple[float, float, str]:
-    """Batched sweep time, baseline time (s, measured or extrapolated) and its label."""
+def bench_sweep(scenario, quick: bool) -> tuple[float, float, float, str]:
+    """Sweep time, its time before, the baseline time (s, measured or extrapolated), label."""
     path = scenario.path()
     locked = (scenario.lock_index,)
     c_of_t = np.zeros(path.n_steps + 1)
@@ -110,7 +124,7 @@ def bench_sweep(scenario, quick: bool) -> tuple[float, float, str]:
     def ours():
         lock_sweep(scenario.arm, path, q0, c_of_t, locked)
 
-    ours_time = best_of(ours, 1 if quick else 5)
+    ours_time, before = with_before(ours, 1 if quick else 5)
     steps = np.arange(1, path.n_steps + 1)
     if not quick:
         probe = per_call(lambda f: simulate(scenario.arm, path, q0, c_of_t, locked=locked,
@@ -119,13 +133,14 @@ def bench_sweep(scenario, quick: bool) -> tuple[float, float, str]:
             start = time.perf_counter()
             for f in steps:
                 simulate(scenario.arm, path, q0, c_of_t, locked=locked, lock_step=int(f))
-            return ours_time, time.perf_counter() - start, f'{len(steps)} simulate calls'
+            return (ours_time, before, time.perf_counter() - start,
+                    f'{len(steps)} simulate calls')
     runs = 4 if quick else 12
     subset = np.random.default_rng(44).choice(steps, runs, replace=False)
     times = per_call(lambda f: simulate(scenario.arm, path, q0, c_of_t, locked=locked,
                                         lock_step=f), [(int(f),) for f in subset])
     label = f'simulate per lock step, extrapolated from {runs} runs to {len(steps)}'
-    return ours_time, float(times.mean() * len(steps)), label
+    return ours_time, before, float(times.mean() * len(steps)), label
 
 
 def baseline_tick(model, q: np.ndarray, xd: np.ndarray, healthy: np.ndarray):
@@ -185,8 +200,8 @@ def first_tick(scenario) -> float:
 
 
 def bench_tick(scenario, locked: tuple[int, ...], calls: int
-               ) -> tuple[np.ndarray, np.ndarray]:
-    """Per-call times (s) of ``rate_terms`` and of the baseline at ``calls`` configurations."""
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-call times (s) of ``rate_terms``, before, and of the baseline at ``calls`` points."""
     model = scenario.arm
     healthy = healthy_mask(model.n_joints, locked)
     rng = np.random.default_rng(45)
@@ -200,9 +215,10 @@ def bench_tick(scenario, locked: tuple[int, ...], calls: int
                 and np.allclose(ours.null, base[1], rtol=1e-6, atol=1e-9 * scale)):
             raise RuntimeError('rate_terms and the baseline disagree')
     arguments = [(model, q[k], xd[k], healthy) for k in range(calls)]
-    per_call(rate_terms, arguments[:50])
-    per_call(baseline_tick, arguments[:50])
-    return per_call(rate_terms, arguments), per_call(baseline_tick, arguments)
+    for function in (rate_terms, numpy_rate_law.rate_terms, baseline_tick):
+        per_call(function, arguments[:50])
+    return (per_call(rate_terms, arguments), per_call(numpy_rate_law.rate_terms, arguments),
+            per_call(baseline_tick, arguments))
 
 
 def main(argv=None) -> int:
@@ -211,29 +227,36 @@ def main(argv=None) -> int:
     parser.add_argument('--quick', action='store_true',
                         help='one repetition and small baselines (a smoke run)')
     args = parser.parse_args(argv)
+    loaded = warm_up()
     scenario = load_scenario(SCENARIO)
     rows, notes = [], []
 
-    ours, base, label = bench_sampling(scenario, args.quick)
+    ours, before, base, label = bench_sampling(scenario, args.quick)
     rows.append(('4.3 sampling, 40 t_f x %d c' % len(scenario.c_search.grid()),
-                 f'{ours:.3f} s', f'{base:.1f} s', base / ours, '<= 1 s', bool(ours <= 1.0)))
+                 f'{ours:.3f} s', f'{before:.3f} s', f'{base:.1f} s', base / ours, '<= 1 s',
+                 bool(ours <= 1.0)))
     notes.append(f'4.3 sampling baseline: {label}')
-    ours, base, label = bench_sweep(scenario, args.quick)
+    ours, before, base, label = bench_sweep(scenario, args.quick)
     rows.append(('4.4 sweep, %d lock times' % scenario.path().n_steps, f'{ours:.3f} s',
-                 f'{base:.2f} s', base / ours, '<= 0.3 s', bool(ours <= 0.3)))
+                 f'{before:.3f} s', f'{base:.2f} s', base / ours, '<= 0.3 s',
+                 bool(ours <= 0.3)))
     notes.append(f'4.4 sweep baseline: {label}')
     calls = 300 if args.quick else 3000
     first = first_tick(scenario)
     for name, locked in (('full', ()), ('joint 2 locked', (scenario.lock_index,))):
-        ours_t, base_t = bench_tick(scenario, locked, calls)
-        om, op = np.median(ours_t) * 1e6, np.percentile(ours_t, 90) * 1e6
-        bm, bp = np.median(base_t) * 1e6, np.percentile(base_t, 90) * 1e6
+        times = bench_tick(scenario, locked, calls)
+        (om, op), (pm, pp), (bm, bp) = ((np.median(t) * 1e6, np.percentile(t, 90) * 1e6)
+                                        for t in times)
         rows.append((f'tick rate_terms, {name}', f'{om:.1f} us (p90 {op:.1f})',
-                     f'{bm:.1f} us (p90 {bp:.1f})', bm / om, '<= 50 us median', bool(om <= 50.0)))
+                     f'{pm:.1f} us (p90 {pp:.1f})', f'{bm:.1f} us (p90 {bp:.1f})', bm / om,
+                     '<= 50 us median', bool(om <= 50.0)))
     notes.append(f'tick: median and p90 over {calls} single calls each; first call on a new '
-                 f'model {first * 1e6:.0f} us (builds its constants; nothing is compiled)')
+                 f'model {first * 1e6:.0f} us (builds its constants); kernels compiled or '
+                 f'loaded from the cache in {loaded:.2f} s at the start of this process')
+    notes.append('ratio: baseline / ours; before: the same call on bench/numpy_rate_law.py')
 
-    widths = [max(len(HEADER[i]), *(len(_cell(r[i])) for r in rows)) for i in range(6)]
+    widths = [max(len(HEADER[i]), *(len(_cell(r[i])) for r in rows))
+              for i in range(len(HEADER))]
     print(' | '.join(h.ljust(w) for h, w in zip(HEADER, widths)))
     print('-+-'.join('-' * w for w in widths))
     for row in rows:

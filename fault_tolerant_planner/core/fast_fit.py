@@ -26,9 +26,8 @@ from dataclasses import dataclass
 
 from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.direct_fit import bernstein_basis, BernsteinCoefficient
-from fault_tolerant_planner.core.fast_sweep import (
-    DEFAULT_BACKEND, free_run, FreeRun, lock_commands_of_run)
 from fault_tolerant_planner.core.path import TaskPath
+from fault_tolerant_planner.core.sweep import free_run, FreeRun, lock_commands_of_run
 import numpy as np
 
 SMOOTHING = 1e-9      # rad/s, as in direct_fit: ||r|| -> sqrt(||r||^2 + SMOOTHING^2)
@@ -68,12 +67,12 @@ class FastFit:
     reason: str = ''
 
 
-def _jump_residuals(model: ArmModel, path: TaskPath, run: FreeRun, joints: list[int],
-                    backend: str) -> np.ndarray:
+def _jump_residuals(model: ArmModel, path: TaskPath, run: FreeRun, joints: list[int]
+                    ) -> np.ndarray:
     """Return the jump of a lock of each joint at every f = 1..N of every run, (B, K, N, n)."""
     out = np.empty((run.q.shape[0], len(joints), path.n_steps, model.n_joints))
     for j, k in enumerate(joints):
-        command = lock_commands_of_run(model, path, run, (k,), backend=backend)
+        command = lock_commands_of_run(model, path, run, (k,))
         out[:, j] = command - run.qd[:, 1:]
     return out
 
@@ -118,7 +117,7 @@ def _solve_model(r0: np.ndarray, jac: np.ndarray, weights: np.ndarray
 
 def fit_fast(model: ArmModel, path: TaskPath, q0: np.ndarray, joints: list[int], *,
              joint_weights: np.ndarray | None = None, degree: int = 6,
-             max_steps: int = MAX_STEPS, backend: str = DEFAULT_BACKEND) -> FastFit:
+             max_steps: int = MAX_STEPS) -> FastFit:
     """
     Fit c(t) for the weighted mean jump over every lock step of ``joints`` (eq. 30).
 
@@ -130,7 +129,6 @@ def fit_fast(model: ArmModel, path: TaskPath, q0: np.ndarray, joints: list[int],
         the mean *relative* jump, as :func:`direct_fit.fit_direct`).
     :param degree: Bernstein degree p.
     :param max_steps: Gauss-Newton steps at most.
-    :param backend: ``'numba'`` or ``'numpy'`` (:mod:`fast_sweep`).
     """
     basis = bernstein_basis(path.times, path.duration, degree)
     size = degree + 1
@@ -138,14 +136,13 @@ def fit_fast(model: ArmModel, path: TaskPath, q0: np.ndarray, joints: list[int],
 
     def evaluate(b: np.ndarray, h: float) -> tuple[FreeRun, np.ndarray]:
         weights_b = np.vstack([b, b + h * np.eye(size)])
-        run = free_run(model, path, q0, weights_b @ basis.T, backend=backend)
-        return run, _jump_residuals(model, path, run, joints, backend)
+        run = free_run(model, path, q0, weights_b @ basis.T)
+        return run, _jump_residuals(model, path, run, joints)
 
     zero = np.zeros(size)
     # The natural scale of b: the c that cancels the mean c = 0 jump with the mean null term.
-    zero_run = free_run(model, path, q0, np.vstack([np.zeros(count + 1), np.ones(count + 1)]),
-                        backend=backend)
-    residual = _jump_residuals(model, path, zero_run, joints, backend)
+    zero_run = free_run(model, path, q0, np.vstack([np.zeros(count + 1), np.ones(count + 1)]))
+    residual = _jump_residuals(model, path, zero_run, joints)
     null_size = np.linalg.norm(residual[1] - residual[0], axis=-1).mean()
     jump_zero = np.linalg.norm(residual[0], axis=-1).mean(axis=-1)            # (K,)
     scale = float(jump_zero.mean() / max(null_size, 1e-300) / basis.max())

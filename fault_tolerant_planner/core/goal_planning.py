@@ -32,13 +32,12 @@ from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.direct_fit import BernsteinCoefficient
 from fault_tolerant_planner.core.errors import ConfigError
 from fault_tolerant_planner.core.fast_fit import FastFit, fit_fast
-from fault_tolerant_planner.core.fast_sweep import (
-    DEFAULT_BACKEND, free_run, FreeRun, sweep_of_run)
 from fault_tolerant_planner.core.kinematics import forward_kinematics, position_jacobian
 from fault_tolerant_planner.core.methods import Method
 from fault_tolerant_planner.core.path import TaskPath
 from fault_tolerant_planner.core.reduced_arm import reduced_arm, ReducedArm
 from fault_tolerant_planner.core.safe_command import SafetySettings, TASK_DIMENSION
+from fault_tolerant_planner.core.sweep import free_run, FreeRun, sweep_of_run
 from fault_tolerant_planner.core.verification import (
     check_coefficient, check_run, CoefficientCheck)
 from fault_tolerant_planner.core.waypoint_path import goal_path
@@ -106,8 +105,7 @@ def plan_goal(model: ArmModel, q: np.ndarray, goal: np.ndarray, *,
               dt: float = 0.05, threshold: np.ndarray = DEFAULT_THRESHOLD,
               max_tip_speed: float | None = None, max_tip_accel: float | None = None,
               duration: float | None = None, blend: float | None = None, degree: int = 6,
-              safety: SafetySettings = SafetySettings(),
-              backend: str = DEFAULT_BACKEND) -> GoalPlan:
+              safety: SafetySettings = SafetySettings()) -> GoalPlan:
     """
     Plan the task to ``goal`` from ``q`` and its c(t) for a lock of ``lock_candidates``.
 
@@ -125,7 +123,6 @@ def plan_goal(model: ArmModel, q: np.ndarray, goal: np.ndarray, *,
     :param blend: t_a of a single segment with ``duration``, s.
     :param degree: Bernstein degree of c(t).
     :param safety: the planner's safety layer (sigma_0).
-    :param backend: ``'numba'`` (compiled kernels) or ``'numpy'`` (:mod:`fast_sweep`).
     :raises ConfigError: malformed arguments (q, indices, threshold): not a goal's fault.
     """
     started = time.perf_counter()
@@ -173,7 +170,7 @@ def plan_goal(model: ArmModel, q: np.ndarray, goal: np.ndarray, *,
         return reject(str(exc), arm=reduced)
     zero_c = BernsteinCoefficient(weights=np.zeros(degree + 1), duration=path.duration)
     mark('path')
-    zero_run = free_run(arm, path, q0, np.zeros(path.n_steps + 1), backend=backend)
+    zero_run = free_run(arm, path, q0, np.zeros(path.n_steps + 1))
     problem = _task_problem(arm, path, zero_run, threshold, safety, q0)
     mark('c0_run')
     if problem:
@@ -189,7 +186,7 @@ def plan_goal(model: ArmModel, q: np.ndarray, goal: np.ndarray, *,
     joints = [reduced.index(k) for k in wanted]
     left_out, zero_sweeps = {}, {}
     for k in joints:
-        zero_sweeps[k] = sweep_of_run(arm, path, zero_run, (k,), backend=backend)
+        zero_sweeps[k] = sweep_of_run(arm, path, zero_run, (k,))
     if len(joints) > 1:
         for k in list(joints):
             zero_check = check_coefficient(arm, path, q0, {k: zero_sweeps[k]}, threshold)
@@ -217,9 +214,9 @@ def plan_goal(model: ArmModel, q: np.ndarray, goal: np.ndarray, *,
     if not joints:
         return accept(zero_c, Method.NONE, '; '.join(notes) or 'no lock candidate', None,
                       None, {})
-    fit = fit_fast(arm, path, q0, joints, degree=degree, backend=backend)
+    fit = fit_fast(arm, path, q0, joints, degree=degree)
     mark('fit')
-    sweeps = {k: sweep_of_run(arm, path, fit.run, (k,), backend=backend) for k in joints}
+    sweeps = {k: sweep_of_run(arm, path, fit.run, (k,)) for k in joints}
     kept = {k: zero_sweeps[k] for k in joints}       # the c = 0 sweeps of the joints fitted
     check = check_coefficient(arm, path, q0, sweeps, threshold, uncompensated=kept)
     why = check.reason or _sigma_problem(arm, path, fit.run, safety, 'c(t)') or _gain_failure(

@@ -1,25 +1,31 @@
 """
-Compiled kernels of the compensated resolved-rate law, for planning a goal at run time.
+The compensated resolved-rate law and the runs built on it, compiled by numba.
 
-The same numbers as :func:`resolved_rate.rate_terms` (to rounding: the operations are the
-same, in another order), evaluated one configuration at a time in loops compiled by numba,
-so that the sequential runs of a plan (240 steps for a 12 s path) cost microseconds per step
-instead of the tens of microseconds the numpy calls cost. numba compiles the kernels on their
-first call (about 3 s on this machine) and caches the machine code next to this file
-(``cache=True``), so later processes load it in well under a second;
-:func:`warm_up` does that ahead of the first goal. The kernels release the GIL
-(``nogil=True``): a control loop in another thread keeps running while a goal is planned.
-
-Per configuration (the link form A_i = C_i cos + S_i sin + K_i of :mod:`kinematics`):
-the frames, the joint axes z_i and points o_i (of frame i-1 for standard DH, frame i
-otherwise), the position Jacobian columns j_i = z_i x (p_e - o_i) (zero for locked joints),
-J^+ = J^T (J J^T)^-1 from the adjugate, w = sqrt(det(J J^T)), and
+This is the one implementation of the rate law (eq. 16-18, 29) in the package: the planner's
+tick, the offline search, the sweeps and goal planning all evaluate it here, one
+configuration at a time in loops compiled by numba. Per configuration (the link form
+A_i = C_i cos + S_i sin + K_i of :mod:`kinematics`): the frames, the joint axes z_i and
+points o_i (of frame i-1 for standard DH, frame i otherwise), the position Jacobian columns
+j_i = z_i x (p_e - o_i) (zero for locked joints), J^+ = J^T (J J^T)^-1 from the adjugate,
+w = sqrt(det(J J^T)), and
 
     dw/dq_i = w (z_i . sum_{l >= i} j_l x r_l - j_i . sum_{l < i} z_l x r_l)
 
-with r_l the rows of J^+ (the closed-form Jacobian derivative of :mod:`kinematics`), then
-task = J^+ xd and null = (I - J^+ J) grad w. Where det(J J^T) is not positive, w, task and
-null are nan, as in the numpy path.
+with r_l the rows of J^+ (the closed-form Jacobian derivative of :mod:`kinematics`:
+dw/dq_i = w tr(J^+ dJ/dq_i), eq. 21-25), then task = J^+ xd and null = (I - J^+ J) grad w.
+Where det(J J^T) is not positive, w, task and null are nan.
+
+The runs (eq. 18-19) are sequential in time and independent across runs, so each is one
+compiled loop: :func:`healthy_runs_kernel` (lock-free runs of a batch of c tables) and
+:func:`locked_runs_kernel` (runs continued with the reduced Jacobian from their lock steps).
+The numbers do not depend on the batch a run is evaluated in.
+
+numba compiles the kernels on their first call (a few seconds) and caches the machine code
+(``cache=True``), so later processes load it in well under a second; :func:`warm_up` does
+that ahead of the first tick or goal. The kernels release the GIL (``nogil=True``): a control
+loop in another thread keeps running while a goal is planned. Checked against independent
+computations (numpy's pseudoinverse, finite differences of w, J (I - J^+ J) = 0, plain loops
+of :mod:`trajectory`) in the tests, not against a second implementation.
 """
 
 import time
@@ -27,17 +33,8 @@ import time
 from fault_tolerant_planner.core.arm_model import ArmModel, Convention
 from fault_tolerant_planner.core.kinematics import chain_constants
 from fault_tolerant_planner.core.link_table import LinkTable
+from numba import njit
 import numpy as np
-
-try:
-    from numba import njit
-    HAVE_NUMBA = True
-except ImportError:                  # the numpy backend of :mod:`fast_sweep` still works
-    HAVE_NUMBA = False
-
-    def njit(*args, **kwargs):
-        """Leave the function as it is (numba is not installed)."""
-        return lambda function: function
 
 
 def _array(values: np.ndarray, dtype=np.float64) -> np.ndarray:
@@ -59,16 +56,15 @@ def kernel_constants(model: ArmModel) -> tuple[np.ndarray, np.ndarray, bool, np.
 
 
 @njit(cache=True, nogil=True)
-def _terms(basis, theta, standard, tool, q, xd, healthy, scratch, task, null):
-    """Write task (n,) and null (n,) at q; return w (nan if singular) and p_e via scratch."""
+def _terms(basis, theta, standard, tool, q, xd, healthy, scratch, task, null, end):
+    """Write task (n,), null (n,) and p_e (3,) at q; return w (nan if singular)."""
     n = q.shape[0]
     frame = scratch[0]            # running 3 x 4 frame, rows 0..2
     nxt = scratch[1]
-    axes = scratch[2:2 + n]        # (n, 4): z_i in columns 0..2
+    axes = scratch[2:2 + n]        # (n, 12): z_i in columns 0..2
     origins = scratch[2 + n:2 + 2 * n]
     cols = scratch[2 + 2 * n:2 + 3 * n]
     rows = scratch[2 + 3 * n:2 + 4 * n]
-    end = scratch[2 + 4 * n]
     for r in range(3):
         for c in range(4):
             frame[4 * r + c] = 1.0 if r == c else 0.0
@@ -170,26 +166,34 @@ def _terms(basis, theta, standard, tool, q, xd, healthy, scratch, task, null):
 
 
 @njit(cache=True, nogil=True)
-def _free_runs(basis, theta, standard, tool, q0, velocity, c_table, dt, healthy, q_out,
-               qd_out, position_out):
-    """Lock-free runs of every row of c_table (eq. 18-19), as :func:`simulation.healthy_runs`."""
-    batch, n1 = c_table.shape
-    n = q0.shape[0]
-    scratch = np.zeros((4 * n + 3, 12))
+def _rate_terms(basis, theta, standard, tool, q, xd, healthy, task, null, w, end):
+    """Evaluate :func:`_terms` at every row of q (B, n) with xd (B, 3)."""
+    n = q.shape[1]
+    scratch = np.zeros((4 * n + 2, 12))
+    for b in range(q.shape[0]):
+        w[b] = _terms(basis, theta, standard, tool, q[b], xd[b], healthy, scratch, task[b],
+                      null[b], end[b])
+
+
+@njit(cache=True, nogil=True)
+def _healthy_runs(basis, theta, standard, tool, q0, velocity, c_table, dt, q_out, qd_out,
+                  position_out):
+    """Lock-free runs of every row of c_table (eq. 18-19) into q, qd and p_e (B, S, .)."""
+    batch, steps, n = q_out.shape
+    scratch = np.zeros((4 * n + 2, 12))
+    healthy = np.ones(n, dtype=np.bool_)
     task = np.empty(n)
     null = np.empty(n)
     q = np.empty(n)
     for b in range(batch):
         for i in range(n):
-            q[i] = q0[i]
-            q_out[b, 0, i] = q0[i]
+            q[i] = q0[b, i]
+            q_out[b, 0, i] = q[i]
             qd_out[b, 0, i] = 0.0
-        for s in range(n1):
-            _terms(basis, theta, standard, tool, q, velocity[s], healthy, scratch, task, null)
-            end = scratch[2 + 4 * n]
-            for r in range(3):
-                position_out[b, s, r] = end[r]
-            if s == n1 - 1:
+        for s in range(steps):
+            _terms(basis, theta, standard, tool, q, velocity[s], healthy, scratch, task, null,
+                   position_out[b, s])
+            if s == steps - 1:
                 break
             for i in range(n):
                 command = task[i] + c_table[b, s] * null[i]
@@ -199,143 +203,152 @@ def _free_runs(basis, theta, standard, tool, q0, velocity, c_table, dt, healthy,
 
 
 @njit(cache=True, nogil=True)
-def _lock_commands(basis, theta, standard, tool, q, velocity, c_table, healthy, first,
-                   out):
-    """First reduced command at each step f >= first of each run: out[b, f - first]."""
-    batch, n1, n = q.shape
-    scratch = np.zeros((4 * n + 3, 12))
+def _locked_runs(basis, theta, standard, tool, q_lock, lock_step, c_table, velocity, target,
+                 dt, healthy, record, lock_command, max_deviation, max_speed, max_step,
+                 singular, history_qd, history_q):
+    """Continue each run from q_lock at its lock step f to step N with the reduced Jacobian."""
+    batch, n = q_lock.shape
+    last = velocity.shape[0] - 1
+    scratch = np.zeros((4 * n + 2, 12))
     task = np.empty(n)
     null = np.empty(n)
-    for b in range(batch):
-        for f in range(first, n1):
-            _terms(basis, theta, standard, tool, q[b, f], velocity[f], healthy, scratch, task,
-                   null)
-            for i in range(n):
-                out[b, f - first, i] = task[i] + c_table[b, f] * null[i]
-
-
-@njit(cache=True, nogil=True)
-def _locked_sweep(basis, theta, standard, tool, q_free, velocity, desired, c, dt, healthy,
-                  lock_command, max_deviation, max_speed, max_step, singular):
-    """Continue a lock at every step f = 1..N to the end, as :func:`simulation.locked_runs`."""
-    n1, n = q_free.shape
-    scratch = np.zeros((4 * n + 3, 12))
-    task = np.empty(n)
-    null = np.empty(n)
+    end = np.empty(3)
     q = np.empty(n)
     previous = np.empty(n)
-    for f in range(1, n1):
-        row = f - 1
+    for b in range(batch):
+        f = lock_step[b]
         for i in range(n):
-            q[i] = q_free[f, i]
-            max_speed[row, i] = 0.0
-            max_step[row, i] = 0.0
+            q[i] = q_lock[b, i]
+            max_speed[b, i] = 0.0
+            max_step[b, i] = 0.0
+            if record:
+                history_q[b, f, i] = q[i]
         for r in range(3):
-            max_deviation[row, r] = 0.0
+            max_deviation[b, r] = 0.0
         regular = True
-        for s in range(f, n1):
+        for s in range(f, last + 1):
             w = _terms(basis, theta, standard, tool, q, velocity[s], healthy, scratch, task,
-                       null)
+                       null, end)
             if not np.isfinite(w):
                 regular = False
-            end = scratch[2 + 4 * n]
             for i in range(n):
-                command = task[i] + c[s] * null[i]
+                command = task[i] + c_table[b, s] * null[i]
                 size = abs(command)
-                if size > max_speed[row, i]:
-                    max_speed[row, i] = size
+                if size > max_speed[b, i]:
+                    max_speed[b, i] = size
                 if s == f:
-                    lock_command[row, i] = command
+                    lock_command[b, i] = command
                 else:
                     change = abs(command - previous[i])
-                    if change > max_step[row, i]:
-                        max_step[row, i] = change
+                    if change > max_step[b, i]:
+                        max_step[b, i] = change
                 previous[i] = command
                 q[i] = q[i] + command * dt
+                if record:
+                    history_qd[b, s + 1, i] = command
+                    if s < last:
+                        history_q[b, s + 1, i] = q[i]
             if s > f:
                 for r in range(3):
-                    off = abs(end[r] - desired[s, r])
-                    if off > max_deviation[row, r]:
-                        max_deviation[row, r] = off
-        singular[row] = not regular
+                    off = abs(end[r] - target[s, r])
+                    if off > max_deviation[b, r]:
+                        max_deviation[b, r] = off
+        singular[b] = not regular
 
 
-def free_runs(model: ArmModel, velocity: np.ndarray, q0: np.ndarray, c_table: np.ndarray,
-              dt: float, healthy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _require(condition: bool, what: str) -> None:
+    """Raise ValueError naming ``what`` unless ``condition``: the kernels check no bounds."""
+    if not condition:
+        raise ValueError(f'rate kernel: {what}')
+
+
+def rate_terms_kernel(model: ArmModel, q: np.ndarray, xd: np.ndarray, healthy: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """
-    Run the task without a (further) lock for each row of ``c_table`` (eq. 18-19).
+    Evaluate the rate terms at B configurations.
 
-    :param velocity: xd_d(t_s), shape (N + 1, 3), m/s.
-    :param q0: start configuration, shape (n,), rad.
-    :param c_table: c(t_s) per run, shape (B, N + 1), rad^2/(m^3 s); column N must be 0.
-    :param dt: control interval, s.
+    :param q: joint angles, shape (B, n), rad.  :param xd: desired velocity, shape (B, 3), m/s.
     :param healthy: healthy-joint mask, shape (n,).
-    :return: q_s (B, N + 1, n) rad, qd_s (B, N + 1, n) rad/s with qd_0 = 0, and p_e(q_s)
-        (B, N + 1, 3) m.
+    :return: task (B, n) rad/s, null (B, n) m^3/rad, w (B,) m^3 and p_e (B, 3) m.
     """
     basis, theta, standard, tool = kernel_constants(model)
-    batch, n1 = c_table.shape
-    n = model.n_joints
-    q, qd, position = np.empty((batch, n1, n)), np.empty((batch, n1, n)), np.empty(
-        (batch, n1, 3))
-    _free_runs(basis, theta, standard, tool, _array(q0), _array(velocity), _array(c_table),
-               float(dt), _array(healthy, np.bool_), q, qd, position)
+    batch, n = q.shape
+    _require(n == model.n_joints and xd.shape == (batch, 3) and healthy.shape == (n,),
+             f'q {q.shape}, xd {xd.shape} and mask {healthy.shape} do not fit {n} joints')
+    task, null = np.empty((batch, n)), np.empty((batch, n))
+    w, end = np.empty(batch), np.empty((batch, 3))
+    _rate_terms(basis, theta, standard, tool, _array(q), _array(xd), _array(healthy, np.bool_),
+                task, null, w, end)
+    return task, null, w, end
+
+
+def healthy_runs_kernel(model: ArmModel, velocity: np.ndarray, q0: np.ndarray,
+                        c_table: np.ndarray, dt: float, steps: int
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """
+    Run the task lock-free for each row of ``c_table`` (eq. 18-19), ``steps`` steps s = 0...
+
+    :param velocity: xd_d(t_s), shape (>= steps, 3), m/s.
+    :param q0: start configuration of each run, shape (B, n), rad.
+    :param c_table: c(t_s) per run, shape (B, >= steps), rad^2/(m^3 s).
+    :param dt: control interval, s.
+    :return: q_s (B, steps, n) rad, qd_s (B, steps, n) rad/s with qd_0 = 0, and p_e(q_s)
+        (B, steps, 3) m.
+    """
+    basis, theta, standard, tool = kernel_constants(model)
+    batch, n = c_table.shape[0], model.n_joints
+    _require(np.shape(q0) == (batch, n) and c_table.shape[1] >= steps >= 1
+             and velocity.shape[0] >= steps and velocity.shape[1:] == (3,),
+             f'q0 {np.shape(q0)}, c table {c_table.shape} and velocity {velocity.shape} do '
+             f'not fit {batch} runs of {steps} steps of {n} joints')
+    q, qd, position = (np.empty((batch, steps, size)) for size in (n, n, 3))
+    _healthy_runs(basis, theta, standard, tool, _array(q0), _array(velocity), _array(c_table),
+                  float(dt), q, qd, position)
     return q, qd, position
 
 
-def lock_commands(model: ArmModel, q: np.ndarray, velocity: np.ndarray, c_table: np.ndarray,
-                  healthy: np.ndarray) -> np.ndarray:
+def locked_runs_kernel(model: ArmModel, q_lock: np.ndarray, lock_step: np.ndarray,
+                       c_table: np.ndarray, velocity: np.ndarray, target: np.ndarray,
+                       dt: float, healthy: np.ndarray, record: bool
+                       ) -> tuple[np.ndarray, ...]:
     """
-    Return the first command after a lock at every step f = 1..N of each run, (B, N, n).
+    Continue B runs with the reduced Jacobian from their lock steps f to step N.
 
-    :param q: q_s of B runs, shape (B, N + 1, n), rad.
-    :param velocity: xd_d(t_s), shape (N + 1, 3), m/s.
-    :param c_table: c(t_s), shape (B, N + 1).
-    :param healthy: healthy-joint mask after the lock, shape (n,).
-    """
-    basis, theta, standard, tool = kernel_constants(model)
-    batch, n1, n = q.shape
-    out = np.empty((batch, n1 - 1, n))
-    _lock_commands(basis, theta, standard, tool, _array(q), _array(velocity), _array(c_table),
-                   _array(healthy, np.bool_), 1, out)
-    return out
-
-
-def locked_sweep(model: ArmModel, q_free: np.ndarray, velocity: np.ndarray,
-                 desired: np.ndarray, c: np.ndarray, dt: float, healthy: np.ndarray
-                 ) -> tuple[np.ndarray, ...]:
-    """
-    Continue the lock-free run locked at every step f = 1..N to the end of the task.
-
-    The figures of :func:`simulation.locked_runs` for the N lock steps of one run.
-
-    :param q_free: q_s of the lock-free run, shape (N + 1, n), rad.
-    :param desired: x_d(t_s), shape (N + 1, 3), m.
-    :param c: c(t_s), shape (N + 1,), column N 0.
-    :param healthy: healthy-joint mask after the lock, shape (n,).
-    :return: lock command (N, n) rad/s, max deviation per axis after it (N, 3) m, max speed
-        (N, n) rad/s, max step after the lock command (N, n) rad/s, singular (N,).
+    :param q_lock: q_f per run, shape (B, n), rad.  :param lock_step: f per run, shape (B,).
+    :param c_table: c(t_s) per run, shape (B, N + 1).  :param velocity: xd_d (N + 1, 3), m/s.
+    :param target: x_d(t_s), shape (N + 1, 3), m.  :param healthy: mask after the lock, (n,).
+    :param record: keep the q and qd histories.
+    :return: lock command (B, n) rad/s, max deviation per axis after it (B, 3) m, max speed
+        (B, n) rad/s, max step after the lock command (B, n) rad/s, singular (B,), and the
+        histories qd (B, N + 2, n) and q (B, N + 1, n) (nan before f; empty unless recorded).
     """
     basis, theta, standard, tool = kernel_constants(model)
-    n1, n = q_free.shape
-    lock_command, max_speed, max_step = (np.empty((n1 - 1, n)) for _ in range(3))
-    max_deviation, singular = np.empty((n1 - 1, 3)), np.empty(n1 - 1, dtype=np.bool_)
-    _locked_sweep(basis, theta, standard, tool, _array(q_free), _array(velocity),
-                  _array(desired), _array(c), float(dt), _array(healthy, np.bool_), lock_command,
-                  max_deviation, max_speed, max_step, singular)
-    return lock_command, max_deviation, max_speed, max_step, singular
+    batch, n = q_lock.shape
+    steps = velocity.shape[0]
+    _require(n == model.n_joints and np.shape(lock_step) == (batch,)
+             and c_table.shape == (batch, steps) and target.shape == (steps, 3)
+             and velocity.shape == (steps, 3) and healthy.shape == (n,)
+             and (batch == 0 or 0 <= np.min(lock_step) <= np.max(lock_step) < steps),
+             f'q_lock {q_lock.shape}, lock steps {np.shape(lock_step)}, c table '
+             f'{c_table.shape} and path {velocity.shape} do not fit')
+    lock_command, max_speed, max_step = (np.empty((batch, n)) for _ in range(3))
+    max_deviation, singular = np.empty((batch, 3)), np.empty(batch, dtype=np.bool_)
+    rows = batch if record else 0
+    history_qd = np.full((rows, steps + 1, n), np.nan)
+    history_q = np.full((rows, steps, n), np.nan)
+    _locked_runs(basis, theta, standard, tool, _array(q_lock), _array(lock_step, np.int64),
+                 _array(c_table), _array(velocity), _array(target), float(dt),
+                 _array(healthy, np.bool_), bool(record), lock_command, max_deviation,
+                 max_speed, max_step, singular, history_qd, history_q)
+    return lock_command, max_deviation, max_speed, max_step, singular, history_qd, history_q
 
 
 def warm_up() -> float:
     """
     Compile (or load from the cache) every kernel on a small arm; return the time taken, s.
 
-    Call it once at start so that the first goal does not pay the compile time.
-
-    :raises ImportError: numba is not installed.
+    Call it once at start so that the first tick or goal does not pay the compile time.
     """
-    if not HAVE_NUMBA:
-        raise ImportError('the compiled kernels need the numba package (pip install numba)')
     start = time.perf_counter()
     shift = np.eye(4)
     shift[0, 3] = 1.0
@@ -346,8 +359,9 @@ def warm_up() -> float:
                    links=links)
     velocity = np.zeros((3, 3))
     healthy = np.ones(4, dtype=bool)
-    q, _, position = free_runs(arm, velocity, np.full(4, 0.3), np.zeros((1, 3)), 0.05,
-                               healthy)
-    lock_commands(arm, q, velocity, np.zeros((1, 3)), healthy)
-    locked_sweep(arm, q[0], velocity, position[0], np.zeros(3), 0.05, healthy)
+    rate_terms_kernel(arm, np.full((1, 4), 0.3), np.zeros((1, 3)), healthy)
+    q, _, position = healthy_runs_kernel(arm, velocity, np.full((1, 4), 0.3), np.zeros((1, 3)),
+                                         0.05, 3)
+    locked_runs_kernel(arm, q[:, 1], np.array([1]), np.zeros((1, 3)), velocity, position[0],
+                       0.05, healthy, True)
     return time.perf_counter() - start

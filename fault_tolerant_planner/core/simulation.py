@@ -16,15 +16,14 @@ and the velocity jump of eq. (14)/(28) is
 Read this way Table 1 reproduces Table 3's "before" column. At s = N the task is over and the
 command is the hold, zero. Constant c makes the pre-lock part independent of t_f, so one
 :func:`healthy_runs` serves every lock step; :func:`locked_runs` then continues any number of
-(configuration, lock step) pairs at once.
+(configuration, lock step) pairs at once. Both are the compiled loops of :mod:`rate_kernel`.
 """
 
 from dataclasses import dataclass
 
 from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.path import TaskPath
-from fault_tolerant_planner.core.resolved_rate import (
-    rate_terms_batch_last, rate_terms_single)
+from fault_tolerant_planner.core.rate_kernel import healthy_runs_kernel, locked_runs_kernel
 import numpy as np
 
 
@@ -69,22 +68,6 @@ class HealthyRuns:
     deviation: np.ndarray
 
 
-def _terms(model: ArmModel, q: np.ndarray, xd: np.ndarray, healthy: np.ndarray
-           ) -> tuple[np.ndarray, ...]:
-    """
-    Evaluate the rate terms at q (shape (n, B), batch last) and xd (shape (3, B) or (3, 1)).
-
-    :return: task and null (n, B), w (B,), p_e (3, B); the same numbers as
-        :func:`resolved_rate.rate_terms`.
-    """
-    if q.shape[1] == 1:
-        single = rate_terms_single(model, q[:, 0], xd[:, 0], healthy)
-        if single is not None:
-            task, null, w, end = single
-            return task[:, None], null[:, None], np.array([w]), end[:, None]
-    return rate_terms_batch_last(model, q.T, xd, healthy)
-
-
 def healthy_runs(model: ArmModel, path: TaskPath, q0: np.ndarray, c_table: np.ndarray,
                  *, last_step: int | None = None) -> HealthyRuns:
     """
@@ -97,23 +80,8 @@ def healthy_runs(model: ArmModel, path: TaskPath, q0: np.ndarray, c_table: np.nd
     """
     batch = c_table.shape[0]
     n1 = path.n_steps + 1 if last_step is None else last_step + 1
-    n = model.n_joints
-    healthy = np.ones(n, dtype=bool)
-    q = np.empty((batch, n1, n))
-    qd = np.zeros((batch, n1, n))
-    position = np.empty((batch, n1, 3))
-    q[:, 0] = q0
-    current = np.array(q[:, 0].T)                       # q_s, batch last (n, B)
-    velocity = np.array(path.velocity.T)                # (3, N + 1)
-    c_columns = np.array(c_table.T)                     # (N + 1, B)
-    for s in range(n1 - 1):
-        task, null, _, end = _terms(model, current, velocity[:, s:s + 1], healthy)
-        position[:, s] = end.T
-        command = task + c_columns[s] * null
-        qd[:, s + 1] = command.T
-        current = current + command * path.dt
-        q[:, s + 1] = current.T
-    position[:, -1] = _terms(model, current, velocity[:, n1 - 1:n1], healthy)[3].T
+    starts = np.broadcast_to(np.asarray(q0, dtype=float), (batch, model.n_joints))
+    q, qd, position = healthy_runs_kernel(model, path.velocity, starts, c_table, path.dt, n1)
     return HealthyRuns(q=q, qd=qd, deviation=position - path.position[:n1])
 
 
@@ -149,66 +117,18 @@ def locked_runs(model: ArmModel, path: TaskPath, q_lock: np.ndarray, lock_step: 
     """
     Continue runs with the reduced Jacobian from their lock steps to the end.
 
-    Runs are processed in order of lock step, so at loop iteration j only those with
-    f + j <= N are evaluated (a prefix of the sorted batch).
-
     :param q_lock: configuration at the lock, q_f, shape (B, n), rad.
     :param lock_step: f per run, shape (B,), 0 <= f <= N.
     :param healthy: healthy-joint mask after the lock, shape (n,).
     :param c_table: coefficient per step, shape (B, N + 1).
     :param record: keep the full q and qd histories.
     """
-    n_steps = path.n_steps
     lock_step = np.asarray(lock_step, dtype=int)
-    healthy = np.asarray(healthy, dtype=bool)
-    batch, n = q_lock.shape
-    order = np.argsort(lock_step, kind='stable')
-    start = lock_step[order]
-    # State with the batch last, (n, B); runs sorted by lock step, so the active ones are a
-    # prefix.
-    q = np.array(q_lock[order], dtype=float).T.copy()
-    rows = np.arange(batch)
-    c_flat = np.ascontiguousarray(c_table[order]).ravel()
-    c_base = rows * c_table.shape[1] + start
-    velocity, target = np.array(path.velocity.T), np.array(path.position.T)   # (3, N + 1)
-    lock_command = np.empty((n, batch))
-    max_dev = np.zeros((3, batch))
-    max_speed = np.zeros((n, batch))
-    max_step = np.zeros((n, batch))
-    regular = np.ones(batch, dtype=bool)
-    previous = None
-    history_qd = np.full((batch, n_steps + 2, n), np.nan) if record else None
-    history_q = np.full((batch, n_steps + 1, n), np.nan) if record else None
-    if record:
-        history_q[rows, start] = q.T
-    iterations = n_steps - int(start.min()) + 1 if batch else 0
-    counts = np.searchsorted(start, n_steps - np.arange(iterations), side='right').tolist()
-    for j, active in enumerate(counts):
-        s = start[:active] + j
-        task, null, w, end = _terms(model, q[:, :active], velocity.take(s, axis=1), healthy)
-        cmd = task + c_flat.take(c_base[:active] + j) * null                 # (n, active)
-        regular[:active] &= np.isfinite(w)
-        speed = max_speed[:, :active]
-        np.fmax(speed, np.abs(cmd), out=speed)
-        if j == 0:
-            lock_command[:] = cmd
-        else:
-            change = max_step[:, :active]
-            np.fmax(change, np.abs(cmd - previous[:, :active]), out=change)
-            deviation = max_dev[:, :active]
-            np.fmax(deviation, np.abs(end - target.take(s, axis=1)), out=deviation)
-        previous = cmd
-        if record:
-            history_qd[rows[:active], s + 1] = cmd.T
-        q[:, :active] += cmd * path.dt
-        if record:
-            more = s < n_steps
-            history_q[rows[:active][more], s[more] + 1] = q[:, :active][:, more].T
-    inverse = np.empty_like(order)
-    inverse[order] = rows
-    return LockedRuns(
-        lock_command=lock_command.T[inverse], max_deviation=max_dev.T[inverse],
-        max_speed=max_speed.T[inverse], max_step=max_step.T[inverse],
-        singular=~regular[inverse],
-        qd=None if history_qd is None else history_qd[inverse],
-        q=None if history_q is None else history_q[inverse])
+    if np.any(lock_step < 0) or np.any(lock_step > path.n_steps):
+        raise ValueError(f'lock steps must lie in [0, {path.n_steps}]')
+    lock_command, max_deviation, max_speed, max_step, singular, qd, q = locked_runs_kernel(
+        model, q_lock, lock_step, c_table, path.velocity, path.position, path.dt,
+        np.asarray(healthy, dtype=bool), record)
+    return LockedRuns(lock_command=lock_command, max_deviation=max_deviation,
+                      max_speed=max_speed, max_step=max_step, singular=singular,
+                      qd=qd if record else None, q=q if record else None)

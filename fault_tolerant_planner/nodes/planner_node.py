@@ -129,8 +129,7 @@ class PlannerNode(PackageNode):
         self.create_subscription(Path, topics.GOAL_PATH.name, self.on_path,
                                  PROFILES[topics.GOAL_PATH])
         self.create_service(Trigger, topics.START_SERVICE, self.on_start)
-        if rate_kernel.HAVE_NUMBA:
-            self.get_logger().debug(f'kernels ready in {rate_kernel.warm_up():.3f} s')
+        self.get_logger().debug(f'kernels ready in {rate_kernel.warm_up():.3f} s')
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self.create_timer(self.settings.period_s, self.on_tick)
         self.create_timer(1.0, self.on_diagnostics)

@@ -1,7 +1,6 @@
 """Goals planned at run time: path, c(t) for an unexpected lock, verification, rejections."""
 
 from fault_tolerant_planner.core.direct_fit import fit_direct
-from fault_tolerant_planner.core.fast_sweep import free_run, sweep_of_run
 from fault_tolerant_planner.core.goal_planning import MIN_GAIN, plan_goal
 from fault_tolerant_planner.core.joint_lock import healthy_mask
 from fault_tolerant_planner.core.kinematics import forward_kinematics, position_jacobian
@@ -9,7 +8,7 @@ from fault_tolerant_planner.core.online_planner import OnlinePlanner
 from fault_tolerant_planner.core.rate_kernel import warm_up
 from fault_tolerant_planner.core.reduced_arm import reduced_arm
 from fault_tolerant_planner.core.resolved_rate import rate_terms
-from fault_tolerant_planner.core.sweep import lock_sweep
+from fault_tolerant_planner.core.sweep import free_run, lock_sweep, sweep_of_run
 from fault_tolerant_planner.core.trajectory import simulate
 from fault_tolerant_planner.core.verification import check_coefficient, check_run
 from fault_tolerant_planner.core.waypoint_path import goal_path, segment_timing, WaypointPath
@@ -35,7 +34,7 @@ def plan_43(scenario_43):
                      threshold=sc.position_threshold)
 
 
-def test_kernel_sweep_is_the_numpy_sweep(scenario_43, plan_43):
+def test_sweep_of_a_given_run_is_the_lock_sweep(scenario_43, plan_43):
     sc, path = scenario_43, plan_43.path
     c = plan_43.c_of_t(path.times)
     fast = sweep_of_run(sc.arm, path, free_run(sc.arm, path, sc.start_configuration, c),
@@ -43,8 +42,7 @@ def test_kernel_sweep_is_the_numpy_sweep(scenario_43, plan_43):
     slow = lock_sweep(sc.arm, path, sc.start_configuration, c, (JOINT_2,))
     for name in ('jump', 'max_deviation', 'max_speed', 'max_step', 'healthy_qd',
                  'healthy_deviation'):
-        np.testing.assert_allclose(getattr(fast, name), getattr(slow, name), rtol=0,
-                                   atol=1e-13, err_msg=name)
+        np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name), err_msg=name)
     assert np.array_equal(fast.singular, slow.singular)
 
 
@@ -253,25 +251,9 @@ def test_goals_use_the_kernels_warm_up_compiled(scenario_43):
     plan = plan_goal(sc.arm, q, np.array([[9.0, 2.0, 3.8], [9.3, 1.0, 3.3]]), locked={1},
                      lock_candidates=5, max_tip_speed=0.1, max_tip_accel=0.05)
     assert plan.path is not None and plan.fit is not None
-    for kernel in (rate_kernel._free_runs, rate_kernel._lock_commands,
-                   rate_kernel._locked_sweep):
+    for kernel in (rate_kernel._rate_terms, rate_kernel._healthy_runs,
+                   rate_kernel._locked_runs):
         assert len(kernel.signatures) == 1, kernel
-
-
-def test_numpy_backend_gives_the_same_plan(scenario_43, plan_43):
-    sc = scenario_43
-    plan = plan_goal(sc.arm, sc.start_configuration, sc.target_position,
-                     lock_candidates=JOINT_2, duration=sc.duration, blend=sc.blend_time,
-                     threshold=sc.position_threshold, backend='numpy')
-    assert plan.method == plan_43.method == 'direct' and plan.check.ok
-    assert plan.expected_reduction == pytest.approx(plan_43.expected_reduction, abs=1e-9)
-    # b is set to about 1e-6 of its size by a flat optimum: the rounding of the two backends.
-    weights = plan_43.fit.function.weights
-    np.testing.assert_allclose(plan.fit.function.weights, weights,
-                               atol=1e-5 * np.linalg.norm(weights))
-    with pytest.raises(ValueError, match='backend must be one of'):
-        plan_goal(sc.arm, sc.start_configuration, sc.target_position, lock_candidates=1,
-                  duration=12.0, blend=2.0, backend='cuda')
 
 
 def test_all_candidates_leave_out_what_precompute_leaves_out(scenario_43):

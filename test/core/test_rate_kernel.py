@@ -1,10 +1,9 @@
 """
-The single-configuration (tick) and chunked paths of the rate law.
+The rate law's one implementation (:mod:`rate_kernel`) at single configurations and batches.
 
-The single-configuration path is plain numpy on (n, 3) arrays; it is checked against the
-batched path and against independent computations: numpy's pseudoinverse, central finite
-differences of w and the invariant J (I - J^+ J) = 0. The two paths order their operations
-differently, so they agree to rounding, not to the bit.
+It is checked against independent computations: numpy's pseudoinverse, central finite
+differences of w and the invariant J (I - J^+ J) = 0. A configuration gives the same bits
+alone (the planner's tick) and inside any batch.
 """
 
 import traceback
@@ -14,8 +13,7 @@ from fault_tolerant_planner.core import kinematics as kin
 from fault_tolerant_planner.core.arm_file import load_arm_model
 from fault_tolerant_planner.core.arm_model import ArmModel
 from fault_tolerant_planner.core.joint_lock import healthy_mask
-from fault_tolerant_planner.core.resolved_rate import (
-    rate_terms, rate_terms_batch_last, rate_terms_single)
+from fault_tolerant_planner.core.resolved_rate import rate_terms
 import numpy as np
 import pytest
 
@@ -39,13 +37,12 @@ def test_single_configuration_matches_the_batch(arm, configurations, locked):
     mask = healthy_mask(7, locked)
     xd = np.random.default_rng(7).normal(size=(24, 3))
     for model in _models(arm):
-        batch = rate_terms_batch_last(model, configurations, xd.T, mask)
+        batch = rate_terms(model, configurations, xd, mask)
         for k in range(len(configurations)):
             single = rate_terms(model, configurations[k], xd[k], mask)
             for got, want in zip((single.task, single.null, single.w, single.position),
-                                 batch):
-                np.testing.assert_allclose(got, want[..., k], rtol=1e-10,
-                                           atol=1e-12 * np.abs(want).max())
+                                 (batch.task, batch.null, batch.w, batch.position)):
+                np.testing.assert_array_equal(got, want[k])
 
 
 def test_shapes_broadcasting_and_chunks(arm):
@@ -94,7 +91,8 @@ def test_single_configuration_against_independent_computations(arm, configuratio
     xd = np.random.default_rng(9).normal(size=(24, 3)) * 0.1
     for model in _models(arm):
         for k, q in enumerate(configurations):
-            task, null, w, position = rate_terms_single(model, q, xd[k], mask)
+            terms = rate_terms(model, q, xd[k], mask)
+            task, null, w, position = terms.task, terms.null, terms.w, terms.position
             jac = kin.position_jacobian(model, q)[:, mask]
             pinv = np.linalg.pinv(jac)
             # J^+ xd from numpy's SVD-based pseudoinverse.
@@ -119,16 +117,24 @@ def test_single_configuration_against_independent_computations(arm, configuratio
             np.testing.assert_array_equal(null[~mask], 0.0)
 
 
-def test_single_configuration_singular_falls_back_to_nan(arm):
+def test_single_configuration_singular_gives_nan_terms(arm):
     mask = healthy_mask(7, range(1, 7))
-    assert rate_terms_single(arm, np.zeros(7), np.zeros(3), mask) is None
-    assert np.isnan(rate_terms(arm, np.zeros(7), np.zeros(3), mask).w)
+    terms = rate_terms(arm, np.zeros(7), np.zeros(3), mask)
+    assert np.isnan(terms.w) and np.isnan(terms.task).all() and np.isnan(terms.null).all()
+    np.testing.assert_allclose(terms.position, kin.forward_kinematics(arm, np.zeros(7)),
+                               atol=1e-12)
 
 
-def test_errors_in_the_single_path_show_their_source(arm):
-    # A wrong mask shape fails inside the tick's code; the traceback names the line.
-    with pytest.raises(ValueError) as error:
-        rate_terms(arm, np.zeros(7), np.zeros(3), np.ones(6, dtype=bool))
+@pytest.mark.parametrize('q, xd, mask', [
+    (np.zeros(7), np.zeros(3), np.ones(6, dtype=bool)),
+    (np.zeros(6), np.zeros(3), np.ones(7, dtype=bool)),
+    (np.zeros(7), np.zeros(2), np.ones(7, dtype=bool)),
+])
+def test_shapes_that_do_not_fit_the_arm_are_refused_before_the_kernel(arm, q, xd, mask):
+    # The compiled loops check no bounds: a wrong shape is refused with the shapes named,
+    # in the Python wrapper (the traceback names its line).
+    with pytest.raises(ValueError, match='7 joints') as error:
+        rate_terms(arm, q, xd, mask)
     frame = traceback.extract_tb(error.value.__traceback__)[-1]
     assert frame.filename.endswith('resolved_rate.py') and frame.line
 
