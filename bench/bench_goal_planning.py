@@ -50,7 +50,8 @@ import numpy_rate_law  # noqa: E402
 SCENARIO = ROOT / 'config' / 'scenario_4_3.yaml'
 TARGET_MS = 200.0
 HEADER = ('task', 'T (s)', 'precompute paper', 'precompute direct', 'goal: first',
-          'goal: median (best)', 'goal reduction', f'<= {TARGET_MS:.0f} ms?', 'goal, before (numpy)')
+          'goal: median (best)', 'goal reduction', f'<= {TARGET_MS:.0f} ms?',
+          'goal, before (numpy)')
 
 
 def tasks(quick: bool) -> list[dict]:

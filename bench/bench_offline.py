@@ -37,9 +37,9 @@ if str(ROOT) not in sys.path:
 
 from fault_tolerant_planner.core import kinematics  # noqa: E402
 from fault_tolerant_planner.core.joint_lock import healthy_mask  # noqa: E402
-from fault_tolerant_planner.core.rate_kernel import warm_up  # noqa: E402
 from fault_tolerant_planner.core.manipulability import (  # noqa: E402
     manipulability_with_gradient)
+from fault_tolerant_planner.core.rate_kernel import warm_up  # noqa: E402
 from fault_tolerant_planner.core.resolved_rate import rate_terms  # noqa: E402
 from fault_tolerant_planner.core.sampling import (  # noqa: E402
     sample_lock_steps, sample_optimal_c)
@@ -93,7 +93,7 @@ def with_before(function, repeat: int) -> tuple[float, float]:
 
 
 def bench_sampling(scenario, quick: bool) -> tuple[float, float, float, str]:
-    """Sampling time, its time before, the extrapolated baseline time (s) and its label."""
+    """Return the sampling time, before, the extrapolated baseline time (s) and its label."""
     path = scenario.path()
     locked = (scenario.lock_index,)
     steps = sample_lock_steps(path.n_steps, scenario.sampling.failure_times)
@@ -115,7 +115,7 @@ def bench_sampling(scenario, quick: bool) -> tuple[float, float, float, str]:
 
 
 def bench_sweep(scenario, quick: bool) -> tuple[float, float, float, str]:
-    """Sweep time, its time before, the baseline time (s, measured or extrapolated), label."""
+    """Return the sweep time, before, the baseline time (s, measured or extrapolated), label."""
     path = scenario.path()
     locked = (scenario.lock_index,)
     c_of_t = np.zeros(path.n_steps + 1)

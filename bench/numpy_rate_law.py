@@ -34,8 +34,6 @@ _SYMMETRIC = np.array([0, 1, 2, 1, 3, 4, 2, 4, 5])
 _CHUNK = 512
 
 
-
-
 def locked_joints(healthy: np.ndarray) -> np.ndarray | None:
     """Return the locked joints of a healthy-joint mask (shape (n,)), or None if none."""
     key = healthy.tobytes()

@@ -3,7 +3,8 @@ ftplanner: offline planning, reproduction of the paper, closed-loop runs and the
 
 Subcommands: ``precompute`` (make c(t) and write the c(t) file the planner node loads),
 ``reproduce`` (the paper's Sections 4.2-4.4 side by side with its values), ``report`` (the
-extensions beyond the paper), ``simulate`` (one run as CSV), ``demo`` (the ROS nodes in closed
+extensions beyond the paper), ``methods`` (every compensation method on a scenario, for a lock
+of any candidate joint), ``simulate`` (one run as CSV), ``demo`` (the ROS nodes in closed
 loop with a lock, recorded to MCAP) and ``review`` (a recording read back). Units: s, rad,
 rad/s, m; c in rad^2/(m^3 s).
 
@@ -279,6 +280,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_review_parser(sub)
     from fault_tolerant_planner.tools.arm_command import add_parser as add_arm_parser
     add_arm_parser(sub)
+    from fault_tolerant_planner.tools.methods_command import add_parser as add_methods_parser
+    add_methods_parser(sub)
     return parser
 
 

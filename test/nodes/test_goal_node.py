@@ -236,8 +236,8 @@ def test_fewer_than_three_healthy_joints_refuse_goals(graph):
 
 
 def test_control_loop_keeps_its_period_while_a_goal_is_planned(graph):
-    # 'any': every joint's lock sweeps, several times a short plan (about 0.3 s).
-    goals = GoalGraph(graph, lock_candidates='any')
+    # 'any': every joint's lock sweeps, on a slow (long) path: a plan of about 0.3 s.
+    goals = GoalGraph(graph, lock_candidates='any', max_tip_speed=0.15, max_tip_accel=0.15)
     goals.send(NEAR)
     goals.wait_state('moving')
     goals.wait_state('done')
