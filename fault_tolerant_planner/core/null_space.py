@@ -41,6 +41,7 @@ import numpy as np
 SMOOTHING = 1e-9     # rad/s: d_k = sqrt(||x - u_k||^2 + SMOOTHING^2)
 NEWTON_STEPS = 40
 SETTLED = 1e-12      # stop when the Newton step is below this share of the spread
+CONTINUATION = 30.0  # risks above this start from the optimum at a tenth of the risk
 
 
 @dataclass(frozen=True)
@@ -96,15 +97,24 @@ def risk_optimum(points: np.ndarray, weights: np.ndarray, risk: float) -> np.nda
     """
     Return argmin_x R_kappa(||x - u_k||) over x, for points u_k (K, n) and weights (K,).
 
-    See the module docstring; one point is returned as it is (the exclusion policy).
+    See the module docstring; one point is returned as it is (the exclusion policy). Above
+    :data:`CONTINUATION` the Newton iteration starts from the optimum at a tenth of the risk
+    (the objective sharpens towards the max, where a start far off stalls it).
     """
     if len(points) == 1 or not np.isfinite(points).all():
         return points[0].copy() if len(points) == 1 else np.full(points.shape[1], np.nan)
-    x = weights @ points
-    spread = float(np.linalg.norm(points - x, axis=1).max())
+    centre = weights @ points
+    spread = float(np.linalg.norm(points - centre, axis=1).max())
     if spread == 0.0:
-        return x
-    beta = risk / spread
+        return centre
+    start = (risk_optimum(points, weights, risk / 10.0) if risk > CONTINUATION
+             else centre)
+    return _newton(points, weights, risk / spread, start, spread)
+
+
+def _newton(points: np.ndarray, weights: np.ndarray, beta: float, x: np.ndarray,
+            spread: float) -> np.ndarray:
+    """Minimise R (beta = kappa / spread) from x by damped Newton steps; see the module."""
     eye = np.eye(points.shape[1])
 
     def value(point: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:

@@ -31,7 +31,7 @@ from fault_tolerant_planner.core.verification import check_coefficient, Coeffici
 import numpy as np
 
 OBJECTIVES = ('mean', 'worst', 'balanced')
-RISKS = (0.0, 1.0, 3.0, 10.0, 30.0, 100.0)
+RISKS = (0.0, 1.0, 3.0, 10.0, 30.0, 100.0, 1000.0)
 SHARES = (0.25, 0.5, 0.75, 1.0)
 MIN_GAIN = 1e-3      # as precompute: beat c = 0 on the objective by 0.1 %
 

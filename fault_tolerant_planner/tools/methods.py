@@ -147,7 +147,7 @@ def format_methods(rows: list[RunFigures], best: RunFigures, joints: list[str]) 
         table.append((row.name, _num(row.mean_jump), _num(row.worst_jump),
                       _pct(item['mean_reduction']), _pct(item['worst_reduction']),
                       _pct(item['mean_added_reduction']), _pct(item['worst_added_reduction']),
-                      _num(row.min_manipulability, '.1f'), f'{row.planning_time_s:.2f} s',
+                      _num(row.min_manipulability, '.4g'), f'{row.planning_time_s:.2f} s',
                       'yes' if item['feasible'] else f'no: {item["reason"]}'))
     widths = [max(len(r[i]) for r in table[:]) for i in range(len(header) - 1)]
     for r in table:
