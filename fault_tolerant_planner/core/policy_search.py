@@ -186,15 +186,24 @@ def policy_grid(candidates: tuple[int, ...], weights: np.ndarray
             for risk in risks for share in SHARES]
 
 
+def try_policies(model: ArmModel, path: TaskPath, q0: np.ndarray,
+                 policies: list[NullSpacePolicy], threshold: np.ndarray) -> list[RunFigures]:
+    """Evaluate ``policies`` on their jumps alone (no checks), for :func:`search_policy`."""
+    return [evaluate_policy(model, path, q0, policy, threshold, verify=False)
+            for policy in policies]
+
+
 def search_policy(model: ArmModel, path: TaskPath, q0: np.ndarray,
                   candidates: tuple[int, ...], weights: np.ndarray, threshold: np.ndarray,
                   objective: str, *, zero: RunFigures | None = None,
-                  policies: list[NullSpacePolicy] | None = None) -> RunFigures:
+                  policies: list[NullSpacePolicy] | None = None,
+                  tried: list[RunFigures] | None = None) -> RunFigures:
     """
     Return the best verified policy for ``objective``, or c = 0 with the reason.
 
     :param zero: the c = 0 figures (verified), if already made.
     :param policies: the policies to try (default :func:`policy_grid`).
+    :param tried: their figures from :func:`try_policies`, if already made.
     :return: the figures of the chosen policy (``policy`` set), or of c = 0 (``policy``
         None, ``name`` 'c0') with ``check`` naming why no policy was kept.
     """
@@ -203,10 +212,11 @@ def search_policy(model: ArmModel, path: TaskPath, q0: np.ndarray,
         raise ValueError(f'objective must be one of {OBJECTIVES}, got {objective!r}')
     if zero is None:
         zero = evaluate_zero(model, path, q0, candidates, weights, threshold)
-    tried = [evaluate_policy(model, path, q0, policy, threshold, verify=False)
-             for policy in (policies or policy_grid(candidates, weights))]
+    if tried is None:
+        tried = try_policies(model, path, q0, policies or policy_grid(candidates, weights),
+                             threshold)
     baseline = zero.objective(objective, zero)
-    tried.sort(key=lambda figures: figures.objective(objective, zero))
+    tried = sorted(tried, key=lambda figures: figures.objective(objective, zero))
     reasons = []
     for figures in tried:
         if not figures.objective(objective, zero) < (1.0 - MIN_GAIN) * baseline:

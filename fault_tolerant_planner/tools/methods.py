@@ -23,7 +23,8 @@ import time
 
 from fault_tolerant_planner.core.null_space import NullSpacePolicy
 from fault_tolerant_planner.core.policy_search import (
-    evaluate_policy, evaluate_run, evaluate_zero, OBJECTIVES, RunFigures, search_policy)
+    evaluate_policy, evaluate_run, evaluate_zero, OBJECTIVES, policy_grid, RunFigures,
+    search_policy, try_policies)
 from fault_tolerant_planner.core.scenario import Scenario
 from fault_tolerant_planner.core.sweep import free_run
 from fault_tolerant_planner.tools.pipeline import direct_lock, NoFit, unknown_lock
@@ -89,12 +90,16 @@ def compare_methods(scenario: Scenario, candidates: tuple[int, ...], *,
         rows.append(replace(exclude, planning_time_s=time.perf_counter() - started))
     else:
         rows.append(_unavailable('exclude', 'one candidate only', zero))
+    started = time.perf_counter()
+    tried = try_policies(arm, path, q0, policy_grid(candidates, weights), threshold)
+    grid_s = time.perf_counter() - started
     for objective in OBJECTIVES:
         found = search_policy(arm, path, q0, candidates, weights, threshold, objective,
-                              zero=zero)
+                              zero=zero, tried=tried)
         label = f'null space ({objective})'
         rows.append(replace(found, name=label if found.policy is None
-                            else f'{label}: {found.policy.name}'))
+                            else f'{label}: {found.policy.name}',
+                            planning_time_s=found.planning_time_s + grid_s))
     return rows
 
 

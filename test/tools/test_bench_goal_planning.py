@@ -15,7 +15,7 @@ def test_bench_quick_run_prints_precompute_and_goal_side_by_side():
     lines = out.stdout.splitlines()
     assert [cell.strip() for cell in lines[0].split('|')] == [
         'task', 'T (s)', 'precompute paper', 'precompute direct', 'goal: first',
-        'goal: median (best)', 'goal reduction', '<= 200 ms?', 'goal, numpy']
+        'goal: median (best)', 'goal reduction', '<= 200 ms?', 'goal, before (numpy)']
     row = [cell.strip() for cell in lines[1].split('|')]
     assert row[0] == '4.3 path, joint_2' and row[1] == '12'
     # The goal's c(t) and precompute's direct one reduce the mean jump alike (two fits).
