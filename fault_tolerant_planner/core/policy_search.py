@@ -26,7 +26,7 @@ from fault_tolerant_planner.core.null_space import NullSpacePolicy, policy_run
 from fault_tolerant_planner.core.path import TaskPath
 from fault_tolerant_planner.core.resolved_rate import rate_terms
 from fault_tolerant_planner.core.sweep import (
-    free_run, FreeRun, lock_commands_of_run, sweep_of_run, SweepResult)
+    free_run, FreeRun, lock_commands_of_run, sweep_of_run)
 from fault_tolerant_planner.core.verification import check_coefficient, CoefficientCheck
 import numpy as np
 
@@ -75,7 +75,7 @@ class RunFigures:
 
     @property
     def new_breaches(self) -> list:
-        """The breaches c = 0 does not make, or makes smaller (all of them without c = 0)."""
+        """List the breaches c = 0 does not make, or makes smaller (all, without c = 0)."""
         if self.check is None:
             return []
         zero = {} if self.zero_check is None else {

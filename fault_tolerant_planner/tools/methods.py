@@ -45,7 +45,7 @@ def _c_table_row(scenario: Scenario, name: str, table: np.ndarray, candidates: t
 
 
 def _unavailable(name: str, reason: str, zero: RunFigures) -> RunFigures:
-    """A row for a method that does not apply, with c0's figures blanked."""
+    """Return a row for a method that does not apply, with c0's figures blanked."""
     return replace(zero, name=name, mean_jump=float('nan'), worst_jump=float('nan'),
                    mean_added_jump=float('nan'), worst_added_jump=float('nan'),
                    check=None, fallback=reason, planning_time_s=0.0)
@@ -140,7 +140,7 @@ def _finite(value: float) -> float | None:
 
 
 def format_methods(rows: list[RunFigures], best: RunFigures, joints: list[str]) -> str:
-    """The table ``ftplanner methods`` prints."""
+    """Return the table ``ftplanner methods`` prints."""
     zero = rows[0]
     lines = [f'lock of any of {", ".join(joints)} at every step; jumps in rad/s (eq. 14), '
              '"added": the jump less the step the lock-free run makes anyway']

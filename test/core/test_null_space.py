@@ -67,11 +67,11 @@ def test_one_candidate_is_its_own_solution_bit_for_bit():
 
 
 @pytest.mark.parametrize('fields, match', [
-    (dict(candidates=(), weights=np.ones(0)), 'candidate'),
-    (dict(candidates=(1, 2), weights=np.ones(1)), 'one weight per candidate'),
-    (dict(candidates=(1,), weights=np.array([-1.0])), 'weights must be'),
-    (dict(candidates=(1,), weights=np.ones(1), share=1.5), 'share in'),
-    (dict(candidates=(1,), weights=np.ones(1), risk=-1.0), 'risk must be'),
+    ({'candidates': (), 'weights': np.ones(0)}, 'candidate'),
+    ({'candidates': (1, 2), 'weights': np.ones(1)}, 'one weight per candidate'),
+    ({'candidates': (1,), 'weights': np.array([-1.0])}, 'weights must be'),
+    ({'candidates': (1,), 'weights': np.ones(1), 'share': 1.5}, 'share in'),
+    ({'candidates': (1,), 'weights': np.ones(1), 'risk': -1.0}, 'risk must be'),
 ])
 def test_bad_policies_are_refused_naming_the_field(fields, match):
     with pytest.raises(ValueError, match=match):

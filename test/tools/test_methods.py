@@ -15,7 +15,7 @@ KEYS = {'name', 'mean_jump_rad_s', 'worst_jump_rad_s', 'mean_reduction', 'worst_
 
 @pytest.fixture(scope='module')
 def joint_2_methods():
-    """The JSON of ``ftplanner methods`` on 4.3 for joint_2."""
+    """Return the JSON of ``ftplanner methods`` on 4.3 for joint_2."""
     import contextlib
     import io
     out = io.StringIO()
