@@ -60,3 +60,23 @@ def test_c0_row_agrees_with_simulate_replayed_at_every_lock_step(scenario_43, jo
 def test_bad_arguments_exit_2_naming_the_problem(args, message, capsys):
     assert main(['methods', '--scenario', 'scenario_4_3.yaml'] + args) == 2
     assert message in capsys.readouterr().err
+
+
+def test_readme_rows_for_joint_2_are_this_output(joint_2_methods):
+    from conftest import REPO
+    readme = ' '.join((REPO / 'README.md').read_text(encoding='utf-8').split())
+    rows = {row['name']: row for row in joint_2_methods['methods']}
+
+    def pct(value):
+        return f'{100 * value:.1f} %'
+
+    for name in ('paper', 'direct'):
+        row = rows[name]
+        jump = f'{row["mean_jump_rad_s"]:.3e}'.replace('e-03', 'e-3')
+        assert (f'| | {name} | {jump} | {pct(row["mean_reduction"])} | '
+                f'{pct(row["worst_reduction"])} | {pct(row["mean_added_reduction"])} | yes |'
+                ) in readme, name
+    row = rows['exclude']
+    jump = f'{row["mean_jump_rad_s"]:.3e}'.replace('e-04', 'e-4')
+    assert (f'| | **exclude** | {jump} | **{pct(row["mean_reduction"])}** | '
+            f'{pct(row["worst_reduction"])} | **100 %** |') in readme
