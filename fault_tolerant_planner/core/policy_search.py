@@ -27,13 +27,15 @@ from fault_tolerant_planner.core.path import TaskPath
 from fault_tolerant_planner.core.resolved_rate import rate_terms
 from fault_tolerant_planner.core.sweep import (
     free_run, FreeRun, lock_commands_of_run, sweep_of_run)
-from fault_tolerant_planner.core.verification import check_coefficient, CoefficientCheck
+from fault_tolerant_planner.core.verification import (
+    check_coefficient, check_run, CoefficientCheck)
 import numpy as np
 
 OBJECTIVES = ('mean', 'worst', 'balanced')
 RISKS = (0.0, 1.0, 3.0, 10.0, 30.0, 100.0, 1000.0)
 SHARES = (0.25, 0.5, 0.75, 1.0)
 MIN_GAIN = 1e-3      # as precompute: beat c = 0 on the objective by 0.1 %
+LOCK_FREE = 'lock-free run'   # how :mod:`verification` names the run without a lock
 
 
 @dataclass(frozen=True)
@@ -75,13 +77,22 @@ class RunFigures:
 
     @property
     def new_breaches(self) -> list:
-        """List the breaches c = 0 does not make, or makes smaller (all, without c = 0)."""
+        """
+        List the breaches c = 0 does not make, or makes smaller (all, without c = 0).
+
+        Breaches are compared per check and per kind of run: one in the lock-free run is
+        only shared if c = 0's lock-free run makes it too.
+        """
         if self.check is None:
             return []
+
+        def key(violation) -> tuple[str, bool]:
+            return violation.check, violation.run == LOCK_FREE
+
         zero = {} if self.zero_check is None else {
-            v.check: v.ratio for v in self.zero_check.violations}
+            key(v): v.ratio for v in self.zero_check.violations}
         return [v for v in self.check.violations
-                if v.ratio > zero.get(v.check, 0.0) * (1.0 + 1e-9)]
+                if v.ratio > zero.get(key(v), 0.0) * (1.0 + 1e-9)]
 
     @property
     def feasible(self) -> bool:
@@ -142,6 +153,13 @@ def evaluate_run(model: ArmModel, path: TaskPath, q0: np.ndarray, run: FreeRun,
         jumps = np.array([sweeps[k].jump for k in candidates])
         check = check_coefficient(model, path, q0, sweeps, threshold,
                                   uncompensated=uncompensated)
+        # check_coefficient keeps the worst breach of each check over every run; the
+        # lock-free run's own are kept too, so that one is never hidden behind a locked run's.
+        first = sweeps[candidates[0]]
+        free = check_run(model, path, first.healthy_qd, first.healthy_deviation, threshold,
+                         q0=q0).violations
+        check = CoefficientCheck(violations=tuple(sorted(
+            set(check.violations) | set(free), key=lambda v: -v.ratio)))
     else:
         jumps = np.array([lock_commands_of_run(model, path, run, (k,))[0] - run.qd[0, 1:]
                           for k in candidates])

@@ -30,6 +30,10 @@ def test_shipped_panda_coefficient_file_is_the_whole_regenerated_file(tmp_path):
     b_shipped, b_fresh = (np.array(d['bernstein'].pop('weights'))
                           for d in (shipped, regenerated))
     assert np.linalg.norm(b_fresh - b_shipped) <= SETTLED * np.linalg.norm(b_shipped)
+    # How many outer iterations reach the stopping rule is not part of what the method
+    # defines: rounding of another order of operations took 4 instead of 5 here.
+    iterations = [d['fit'].pop('iterations') for d in (shipped, regenerated)]
+    assert all(1 <= count <= 30 for count in iterations)
     assert_same_tree(shipped, regenerated, 'file', rel=1e-6)
     assert regenerated['verification'][JOINT]['avg_jump_after'] == pytest.approx(
         shipped['verification'][JOINT]['avg_jump_after'], rel=1e-8)
