@@ -59,6 +59,8 @@ class RunFigures:
     :ivar fallback: why c = 0 stands in for a policy that was searched for, or ``''``.
     :ivar zero_check: the checks of c = 0 on the same candidates: a breach c = 0 makes as
         well, no larger, does not make the method infeasible (None: every check must pass).
+    :ivar run: the lock-free run evaluated, and :ivar w: its manipulability (N + 1,), m^3,
+        kept so that figures made without checks can be verified without a rerun.
     """
 
     name: str
@@ -74,6 +76,8 @@ class RunFigures:
     policy: NullSpacePolicy | None = None
     fallback: str = ''
     zero_check: CoefficientCheck | None = field(default=None, repr=False)
+    run: FreeRun | None = field(default=None, repr=False)
+    w: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def new_breaches(self) -> list:
@@ -172,7 +176,7 @@ def evaluate_run(model: ArmModel, path: TaskPath, q0: np.ndarray, run: FreeRun,
     return RunFigures(name=name, mean_jump=mean, worst_jump=worst, mean_per_joint=per_joint,
                       mean_added_jump=mean_added, worst_added_jump=worst_added, check=check,
                       min_manipulability=lowest, sweeps=sweeps, policy=policy,
-                      zero_check=zero_check)
+                      zero_check=zero_check, run=run, w=w)
 
 
 def evaluate_zero(model: ArmModel, path: TaskPath, q0: np.ndarray,
@@ -240,8 +244,9 @@ def search_policy(model: ArmModel, path: TaskPath, q0: np.ndarray,
         if not figures.objective(objective, zero) < (1.0 - MIN_GAIN) * baseline:
             reasons.append(f'no policy beats c = 0 on the {objective} jump')
             break
-        checked = evaluate_policy(model, path, q0, figures.policy, threshold, zero=zero,
-                                  name=figures.name)
+        checked = evaluate_run(model, path, q0, figures.run, candidates, weights, threshold,
+                               name=figures.name, uncompensated=zero.sweeps, w=figures.w,
+                               policy=figures.policy, zero_check=zero.check)
         if checked.feasible:
             return replace(checked, planning_time_s=time.perf_counter() - started)
         reasons.append(f'{figures.name}: {checked.reason}')

@@ -327,10 +327,11 @@ def locked_runs_kernel(model: ArmModel, q_lock: np.ndarray, lock_step: np.ndarra
     steps = velocity.shape[0]
     _require(n == model.n_joints and np.shape(lock_step) == (batch,)
              and c_table.shape == (batch, steps) and target.shape == (steps, 3)
-             and velocity.shape == (steps, 3) and healthy.shape == (n,)
-             and (batch == 0 or 0 <= np.min(lock_step) <= np.max(lock_step) < steps),
+             and velocity.shape == (steps, 3) and healthy.shape == (n,),
              f'q_lock {q_lock.shape}, lock steps {np.shape(lock_step)}, c table '
              f'{c_table.shape} and path {velocity.shape} do not fit')
+    _require(batch == 0 or 0 <= np.min(lock_step) <= np.max(lock_step) < steps,
+             f'lock steps must lie in [0, {steps - 1}]')
     lock_command, max_speed, max_step = (np.empty((batch, n)) for _ in range(3))
     max_deviation, singular = np.empty((batch, 3)), np.empty(batch, dtype=np.bool_)
     rows = batch if record else 0

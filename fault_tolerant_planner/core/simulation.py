@@ -123,9 +123,6 @@ def locked_runs(model: ArmModel, path: TaskPath, q_lock: np.ndarray, lock_step: 
     :param c_table: coefficient per step, shape (B, N + 1).
     :param record: keep the full q and qd histories.
     """
-    lock_step = np.asarray(lock_step, dtype=int)
-    if np.any(lock_step < 0) or np.any(lock_step > path.n_steps):
-        raise ValueError(f'lock steps must lie in [0, {path.n_steps}]')
     lock_command, max_deviation, max_speed, max_step, singular, qd, q = locked_runs_kernel(
         model, q_lock, lock_step, c_table, path.velocity, path.position, path.dt,
         np.asarray(healthy, dtype=bool), record)

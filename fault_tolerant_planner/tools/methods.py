@@ -46,9 +46,12 @@ def _c_table_row(scenario: Scenario, name: str, table: np.ndarray, candidates: t
 
 def _unavailable(name: str, reason: str, zero: RunFigures) -> RunFigures:
     """Return a row for a method that does not apply, with c0's figures blanked."""
-    return replace(zero, name=name, mean_jump=float('nan'), worst_jump=float('nan'),
-                   mean_added_jump=float('nan'), worst_added_jump=float('nan'),
-                   check=None, fallback=reason, planning_time_s=0.0)
+    blank = float('nan')
+    return replace(zero, name=name, mean_jump=blank, worst_jump=blank,
+                   mean_per_joint=np.full_like(zero.mean_per_joint, blank),
+                   mean_added_jump=blank, worst_added_jump=blank, min_manipulability=blank,
+                   check=None, fallback=reason, planning_time_s=0.0, sweeps=None, run=None,
+                   w=None)
 
 
 def compare_methods(scenario: Scenario, candidates: tuple[int, ...], *,

@@ -147,3 +147,13 @@ def test_results_do_not_share_scratch_memory(arm, configurations):
     kin.joint_frames(arm, configurations)
     for got, want in zip((first.task, first.null, first.w, first.position), kept):
         np.testing.assert_array_equal(got, want)
+
+
+@pytest.mark.parametrize('step', [-1, 241])
+def test_lock_steps_outside_the_task_are_refused(scenario_43, step):
+    from fault_tolerant_planner.core.simulation import locked_runs
+    sc = scenario_43
+    path = sc.path()
+    with pytest.raises(ValueError, match=r'lock steps must lie in \[0, 240\]'):
+        locked_runs(sc.arm, path, sc.start_configuration[None], np.array([step]),
+                    healthy_mask(7, (1,)), np.zeros((1, path.n_steps + 1)))
