@@ -11,7 +11,8 @@ lock of one candidate (the scenario's lock joint) and of any of a set (SSRMS joi
 5, 6; Panda joints 1-6), at every step, and this prints per method: the median and the
 lowest reduction of the mean jump and of the worst jump against c = 0 over the tasks where
 the method is feasible, the share of tasks where it is feasible (and, for a null-space
-search, where it found a policy that beats c = 0), and the median planning time.
+search, where it found a policy that beats c = 0), and the median planning time. Before
+the random tasks, each arm's shipped task itself, as ``ftplanner methods`` prints it.
 
 Usage: ``python bench/bench_methods.py [--tasks N] [--quick]`` (default 20 tasks per arm;
 quick: the same code path on 1 task per arm and 3 candidates for the set).
@@ -31,7 +32,8 @@ from fault_tolerant_planner.core.kinematics import forward_kinematics  # noqa: E
 from fault_tolerant_planner.core.scenario import load_scenario  # noqa: E402
 from fault_tolerant_planner.core.sweep import free_run  # noqa: E402
 from fault_tolerant_planner.core.verification import check_run  # noqa: E402
-from fault_tolerant_planner.tools.methods import compare_methods  # noqa: E402
+from fault_tolerant_planner.tools.methods import (  # noqa: E402
+    best_method, compare_methods, format_methods)
 import numpy as np  # noqa: E402
 
 ARMS = (('SSRMS', 'scenario_4_3.yaml', (0.4, 1.5),
@@ -102,6 +104,10 @@ def main(argv=None) -> int:
         sets = ((scenario.lock_joint,), joints[:3] if args.quick else joints)
         for names in sets:
             candidates = tuple(scenario.arm.joint_index(joint) for joint in names)
+            shipped = compare_methods(scenario, candidates)
+            print(f'{label}, the shipped task ({name}):')
+            print(format_methods(shipped, best_method(shipped, 'mean'), list(names)))
+            print()
             results = [compare_methods(task, candidates) for task in tasks]
             table = [header] + summarise(results)
             widths = [max(len(row[i]) for row in table) for i in range(len(header))]

@@ -32,6 +32,8 @@ def test_bench_methods_quick_run_prints_every_method_for_both_arms():
         methods = [line.split('|')[0].strip() for line in block.splitlines()[2:]]
         assert methods == ['c0', 'paper', 'direct', 'exclude', 'null space (mean)',
                            'null space (worst)', 'null space (balanced)']
+    # Each arm's shipped task first, as ftplanner methods prints it.
+    assert out.stdout.count('the shipped task') == 4 and 'best: exclude' in out.stdout
     # One candidate: the exclusion policy is feasible on the task and beats c = 0.
     exclude = blocks[0].splitlines()[5].split('|')
     assert exclude[5].strip() == '1/1' and float(exclude[1].strip().rstrip('%')) > 50
