@@ -7,8 +7,9 @@ scenario's (each joint moved by N(0, 0.25 rad)) and a target at a random directi
 distance from its tip (SSRMS 0.4-1.5 m, Panda 0.1-0.3 m), on the scenario's timing; a task
 is kept only if its lock-free run with c = 0 passes every check (eq. 12, the threshold,
 the joint limits). On each, ``tools.methods.compare_methods`` evaluates every method for a
-lock of one candidate (the scenario's lock joint) and of any of a set (SSRMS joint_1, 2, 3,
-5, 6; Panda joints 1-6), at every step, and this prints per method: the median and the
+lock of one candidate (the joint of the arm's shipped c(t) file: SSRMS joint_2, Panda
+panda_joint4) and of any of a set (SSRMS joint_1, 2, 3, 5, 6; Panda joints 1-6), at every
+step, and this prints per method: the median and the
 lowest reduction of the mean jump and of the worst jump against c = 0 over the tasks where
 the method is feasible, the share of tasks where it is feasible (and, for a null-space
 search, where it found a policy that beats c = 0), and the median planning time. Before
@@ -36,9 +37,11 @@ from fault_tolerant_planner.tools.methods import (  # noqa: E402
     best_method, compare_methods, format_methods)
 import numpy as np  # noqa: E402
 
-ARMS = (('SSRMS', 'scenario_4_3.yaml', (0.4, 1.5),
+# Per arm: scenario, target distance (m), the joint one fears (that of its shipped c(t)
+# file) and the set of joints any of which may lock.
+ARMS = (('SSRMS', 'scenario_4_3.yaml', (0.4, 1.5), 'joint_2',
          ('joint_1', 'joint_2', 'joint_3', 'joint_5', 'joint_6')),
-        ('Panda', 'scenario_panda.yaml', (0.1, 0.3),
+        ('Panda', 'scenario_panda.yaml', (0.1, 0.3), 'panda_joint4',
          tuple(f'panda_joint{i}' for i in range(1, 7))))
 
 
@@ -98,10 +101,10 @@ def main(argv=None) -> int:
     count = 1 if args.quick else args.tasks
     header = ('method', 'mean red. median', 'mean red. lowest', 'worst red. median',
               'worst red. lowest', 'feasible', 'planning')
-    for label, name, distance, joints in ARMS:
+    for label, name, distance, feared, joints in ARMS:
         scenario = load_scenario(ROOT / 'config' / name)
         tasks = random_tasks(scenario, distance, count, seed=61)
-        sets = ((scenario.lock_joint,), joints[:3] if args.quick else joints)
+        sets = ((feared,), joints[:3] if args.quick else joints)
         for names in sets:
             candidates = tuple(scenario.arm.joint_index(joint) for joint in names)
             shipped = compare_methods(scenario, candidates)
